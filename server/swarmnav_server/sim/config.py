@@ -1,0 +1,123 @@
+"""Typed world configuration: the paper's values are the defaults."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+OBSERVATION_PRESETS = ("default", "paper")
+TURN_UNITS = ("degrees", "radians")
+
+
+class ConfigError(ValueError):
+    """A configuration value is unknown or out of range; the message names the field."""
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Reward terms (paper §3.3.5); each is added in the step it applies to."""
+
+    navigation: float = 0.00005  # r0: the agent chose a0 this step
+    collision: float = -0.5  # r_negative: the agent's trial ended in a collision
+    arrival: float = 1.0  # r_positive: the agent reached its goal
+    step: float = -0.0001  # r_penalty: every step
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Physical and sensing parameters of a world (DESIGN.md, "The world").
+
+    Lengths are in world units, times in steps (dt = 1). Headings are stored in
+    radians, counter-clockwise from +x; ``turn_rate`` is read in ``turn_unit``.
+    """
+
+    agent_radius: float = 1.0  # r
+    speed: float = 1.0  # v0, distance per step for a0, a2 and a5
+    turn_rate: float = 1.0  # w0, per step for a3 / a4, in `turn_unit`
+    turn_unit: Literal["degrees", "radians"] = "degrees"  # Unity's basic angle unit
+    max_trial_steps: int = 10000  # T
+    safe_distance: float | None = None  # d_safe; None means 2 r
+    arrival_radius: float = 1.0  # arrival when the centre is this close to the goal
+    ray_count: int = 45
+    ray_range: float = 20.0  # sensor reach, measured from the agent's centre
+    observation: Literal["default", "paper"] = "default"
+    mask_a0: bool = False  # the "pure RL" baseline: a0 is not offered
+    nav_margin: float = 0.05  # extra inflation of obstacles for the navmesh, beyond r
+    min_trip_length: float = 5.0  # shortest start-to-goal path a sampler accepts
+    rewards: RewardConfig = field(default_factory=RewardConfig)
+
+    def __post_init__(self) -> None:
+        positive = ("agent_radius", "speed", "arrival_radius", "ray_range")
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ConfigError(f"{name}: must be a finite number > 0, got {value!r}")
+        for name in ("turn_rate", "nav_margin", "min_trip_length"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ConfigError(f"{name}: must be a finite number >= 0, got {value!r}")
+        if self.turn_unit not in TURN_UNITS:
+            raise ConfigError(f"turn_unit: must be one of {TURN_UNITS}, got {self.turn_unit!r}")
+        if self.observation not in OBSERVATION_PRESETS:
+            raise ConfigError(
+                f"observation: must be one of {OBSERVATION_PRESETS}, got {self.observation!r}"
+            )
+        if not isinstance(self.max_trial_steps, int) or self.max_trial_steps < 1:
+            raise ConfigError(f"max_trial_steps: must be an integer >= 1, got {self.max_trial_steps!r}")
+        if not isinstance(self.ray_count, int) or not 1 <= self.ray_count <= 360:
+            raise ConfigError(f"ray_count: must be an integer in [1, 360], got {self.ray_count!r}")
+        if self.safe_distance is not None and not (
+            isinstance(self.safe_distance, int | float)
+            and math.isfinite(self.safe_distance)
+            and self.safe_distance > 0
+        ):
+            raise ConfigError(f"safe_distance: must be a finite number > 0, got {self.safe_distance!r}")
+        if not isinstance(self.mask_a0, bool):
+            raise ConfigError(f"mask_a0: must be a boolean, got {self.mask_a0!r}")
+        for term in dataclasses.fields(RewardConfig):
+            value = getattr(self.rewards, term.name)
+            if not (isinstance(value, int | float) and math.isfinite(value)):
+                raise ConfigError(f"rewards.{term.name}: must be a finite number, got {value!r}")
+
+    @property
+    def collision_distance(self) -> float:
+        """d_safe: centres closer than this collide."""
+        return 2.0 * self.agent_radius if self.safe_distance is None else float(self.safe_distance)
+
+    @property
+    def turn_rate_radians(self) -> float:
+        """w0 converted to radians."""
+        return math.radians(self.turn_rate) if self.turn_unit == "degrees" else float(self.turn_rate)
+
+    @property
+    def nav_inflation(self) -> float:
+        """How far the navmesh keeps agent centres from obstacles."""
+        return self.agent_radius + self.nav_margin
+
+    def replace(self, **overrides: Any) -> WorldConfig:
+        """A copy with `overrides` applied (nested ``rewards`` may be a dict)."""
+        return WorldConfig.from_dict({**self.to_dict(), **overrides})
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> WorldConfig:
+        """Build from plain data; unknown keys are refused by name."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ConfigError(f"{unknown[0]}: unknown world config key (known: {sorted(known)})")
+        values = dict(values)
+        rewards = values.get("rewards")
+        if isinstance(rewards, dict):
+            reward_keys = {f.name for f in dataclasses.fields(RewardConfig)}
+            bad = sorted(set(rewards) - reward_keys)
+            if bad:
+                raise ConfigError(f"rewards.{bad[0]}: unknown reward term (known: {sorted(reward_keys)})")
+            values["rewards"] = RewardConfig(**rewards)
+        elif rewards is not None and not isinstance(rewards, RewardConfig):
+            raise ConfigError(f"rewards: must be a mapping, got {rewards!r}")
+        return cls(**values)
