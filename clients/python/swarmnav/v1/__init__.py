@@ -1,0 +1,1 @@
+"""Generated gRPC stubs of the swarmnav.v1 contract (scripts/generate_proto.py)."""

@@ -1,0 +1,68 @@
+"""`swarmnav-bench`: commands that measure and print figures."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ..sim.policies import POLICY_NAMES
+from .eval import resolve_scenario
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="swarmnav-bench", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    sim = sub.add_parser("sim", help="simulator core agent-steps/s, in-process")
+    sim.add_argument("--scenario", default="basic")
+    sim.add_argument("--agents", type=int, default=80)
+    sim.add_argument("--worlds", type=int, default=1)
+    sim.add_argument("--arena", type=float, default=None, help="arena side (default: scenario's)")
+    sim.add_argument("--policy", choices=POLICY_NAMES, default="navigate")
+    sim.add_argument("--seconds", type=float, default=2.0, help="time spent per measurement")
+    sim.add_argument("--no-scaling", action="store_true", help="skip the N=100 vs N=1000 check")
+    sim.add_argument("--json", action="store_true", help="print one JSON object")
+    return p
+
+
+def run_sim(args: argparse.Namespace) -> dict:
+    from ..bench.sim import scaling, time_steps
+
+    scenario = resolve_scenario(args.scenario)
+    if args.arena is not None:
+        scenario = scenario.with_arena_size(args.arena)
+    result = {"throughput": time_steps(scenario, args.agents, args.worlds, args.policy, args.seconds)}
+    if not args.no_scaling:
+        result["scaling"] = scaling(resolve_scenario(args.scenario), args.policy, args.seconds)
+    return result
+
+
+def print_sim(result: dict) -> None:
+    t = result["throughput"]
+    print(
+        f"sim: {t['agent_steps_per_s']:,.0f} agent-steps/s  "
+        f"(N={t['agents']}, W={t['worlds']}, arena {t['arena']:g}, "
+        f"{t['seconds_per_step'] * 1e6:.1f} us/step over {t['steps']} steps)"
+    )
+    if "scaling" in result:
+        s = result["scaling"]
+        print(
+            f"scaling: N=1000/arena 632 takes {s['time_ratio']:.2f}x the time of N=100/arena 200 "
+            f"({s['large']['seconds_per_step'] * 1e6:.0f} us vs "
+            f"{s['small']['seconds_per_step'] * 1e6:.0f} us per step; linear would be 10x)"
+        )
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    if args.command == "sim":
+        result = run_sim(args)
+        if args.json:
+            print(json.dumps(result))
+        else:
+            print_sim(result)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

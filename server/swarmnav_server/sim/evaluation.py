@@ -1,0 +1,61 @@
+"""Run a policy in-process until enough trials have ended, and tabulate the metrics."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import WorldConfig
+from .metrics import MetricsRecorder, Summary, summarize
+from .policies import Policy
+from .scenario import Scenario
+from .world import World
+
+
+@dataclass(frozen=True)
+class EvaluationResult:
+    agent_count: int
+    steps: int
+    summary: Summary
+    trials: np.ndarray
+    crowdedness: np.ndarray  # agent-steps per number of agents seen
+
+
+def evaluate(
+    policy: Policy,
+    scenario: Scenario,
+    agent_count: int,
+    trials: int,
+    config: WorldConfig | None = None,
+    world_count: int = 1,
+    seed: int = 0,
+    max_steps: int = 1_000_000,
+) -> EvaluationResult:
+    """Step ``policy`` until ``trials`` trials have ended (or ``max_steps``); the first
+    ``trials`` records, in the order they ended, make the summary."""
+    world = World(scenario, config, agent_count=agent_count, world_count=world_count, seed=seed)
+    batch = world.reset()
+    recorder = MetricsRecorder()
+    steps = 0
+    while recorder.trial_count < trials and steps < max_steps:
+        batch = world.step(policy(batch.observations, batch.action_mask))
+        recorder.add(batch.trials, batch.seen_agents)
+        steps += 1
+    records = recorder.all_trials()[:trials]
+    return EvaluationResult(agent_count, steps, summarize(records), records, recorder.crowdedness)
+
+
+def markdown_table(results: list[EvaluationResult]) -> str:
+    """The paper's table: one row per N."""
+    lines = [
+        "| N | trials | success rate | collision rate | timeout rate | EDP mean | EDP std |",
+        "|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in results:
+        s = r.summary
+        lines.append(
+            f"| {r.agent_count} | {s.trials} | {s.success_rate:.3f} | {s.collision_rate:.3f} | "
+            f"{s.timeout_rate:.3f} | {s.edp_mean:.3f} | {s.edp_std:.3f} |"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,395 @@
+"""`World`: W independent worlds of N agents each, stepped together.
+
+One `step` applies every agent's action, then, in this order (paper §3.2, §4.1):
+
+1. kinematics (a0 follows the agent's cached navmesh path; see `kinematics`);
+2. contacts: centres of two agents closer than d_safe → both COLLIDED_AGENT; a disc
+   swept closer than r to a static edge → COLLIDED_STATIC (static wins if both);
+3. arrival: centre within ``arrival_radius`` of the goal, and no collision → ARRIVED;
+4. timeout: the trial reached T steps without ending otherwise → TIMEOUT (interrupted);
+5. rewards: the step penalty, r0 for choosing a0, the arrival or collision term;
+6. every agent whose trial ended is observed once more (its final observation), its
+   trial record is written, and it is re-initialised at once with a fresh start, goal
+   and path; then every agent is observed.
+
+Agents are indexed flat, ``agent_id = world * N + slot``, and keep their id across
+trials, as ML-Agents agents do.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from .collisions import agent_contacts, static_contacts
+from .config import WorldConfig
+from .kinematics import ACTION_COUNT, ACTION_NAMES, NAVIGATE, apply_actions
+from .layout import Layout
+from .metrics import TRIAL_DTYPE, Outcome
+from .navmesh import NavMesh
+from .observation import ObservationField, encode_observations, observation_layout
+from .scenario import Scenario
+from .sensors import cast_rays, count_seen_agents
+from .spatial import StaticIndex
+from .spawning import SpawnError, Spawner
+
+_MAX_SPAWN_ROUNDS = 100
+
+
+@dataclass(frozen=True)
+class WorldSpec:
+    """Shapes and names a client needs before its first step."""
+
+    scenario: str
+    world_count: int
+    agent_count: int  # per world
+    observation_fields: tuple[ObservationField, ...]
+    observation_size: int
+    action_names: tuple[str, ...]
+
+    @property
+    def total_agents(self) -> int:
+        return self.world_count * self.agent_count
+
+
+@dataclass(frozen=True)
+class StepBatch:
+    """The outcome of a reset or a step, in the shape of ML-Agents' step lists.
+
+    Decision fields cover every agent (all agents decide every step), in id order.
+    Terminal fields cover the agents whose trial ended in this step; those agents have
+    already been re-initialised and also appear in the decision fields, where their
+    reward is 0 (the new trial has earned nothing yet).
+    """
+
+    decision_agents: np.ndarray  # int32 (A,)
+    observations: np.ndarray  # float32 (A, D)
+    rewards: np.ndarray  # float32 (A,)
+    action_mask: np.ndarray  # bool (A, 6): True = the action may be chosen
+    terminal_agents: np.ndarray  # int32 (k,)
+    terminal_observations: np.ndarray  # float32 (k, D)
+    terminal_rewards: np.ndarray  # float32 (k,)
+    outcomes: np.ndarray  # int8 (k,), `Outcome` values
+    interrupted: np.ndarray  # bool (k,): True for timeouts
+    trials: np.ndarray  # TRIAL_DTYPE (k,): the records of the trials that ended
+    seen_agents: np.ndarray  # int32 (A,): agents each agent's rays hit (crowdedness)
+
+
+@nb.njit(cache=True)
+def _settle(
+    positions: np.ndarray,
+    goals: np.ndarray,
+    actions: np.ndarray,
+    moved: np.ndarray,
+    hit_agent: np.ndarray,
+    hit_static: np.ndarray,
+    trial_steps: np.ndarray,
+    travelled: np.ndarray,
+    arrival_radius: float,
+    max_steps: int,
+    reward_navigation: float,
+    reward_collision: float,
+    reward_arrival: float,
+    reward_step: float,
+    rewards: np.ndarray,
+    outcomes: np.ndarray,
+) -> int:
+    """Outcomes and rewards of one step for every agent; returns how many trials ended."""
+    ended = 0
+    r2 = arrival_radius * arrival_radius
+    for a in range(positions.shape[0]):
+        trial_steps[a] += 1
+        travelled[a] += moved[a]
+        reward = reward_step
+        if actions[a] == NAVIGATE:
+            reward += reward_navigation
+        dx = positions[a, 0] - goals[a, 0]
+        dy = positions[a, 1] - goals[a, 1]
+        outcome = 0
+        if hit_static[a]:
+            outcome = 3
+        elif hit_agent[a]:
+            outcome = 2
+        elif dx * dx + dy * dy <= r2:
+            outcome = 1
+        elif trial_steps[a] >= max_steps:
+            outcome = 4
+        if outcome == 1:
+            reward += reward_arrival
+        elif outcome == 2 or outcome == 3:
+            reward += reward_collision
+        rewards[a] = reward
+        outcomes[a] = outcome
+        if outcome != 0:
+            ended += 1
+    return ended
+
+
+class World:
+    """W worlds × N agents of one scenario, vectorised over all agents.
+
+    Args:
+        scenario: the map and the start/goal rule.
+        config: physical, sensing and reward parameters.
+        agent_count: N per world (default: the scenario's).
+        world_count: W.
+        seed: fixes every random draw (obstacles, starts, goals).
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        config: WorldConfig | None = None,
+        agent_count: int | None = None,
+        world_count: int = 1,
+        seed: int = 0,
+    ) -> None:
+        self.scenario = scenario
+        self.config = config or WorldConfig()
+        self.agent_count = int(agent_count if agent_count is not None else scenario.agent_count)
+        self.world_count = int(world_count)
+        if self.agent_count < 1:
+            raise ValueError(f"agent_count: must be >= 1, got {agent_count}")
+        if self.world_count < 1:
+            raise ValueError(f"world_count: must be >= 1, got {world_count}")
+        self.seed = seed
+        fields = observation_layout(self.config)
+        self.spec = WorldSpec(
+            scenario=scenario.name,
+            world_count=self.world_count,
+            agent_count=self.agent_count,
+            observation_fields=fields,
+            observation_size=fields[-1].offset + fields[-1].size,
+            action_names=ACTION_NAMES,
+        )
+        total = self.world_count * self.agent_count
+        self._ids = np.arange(total, dtype=np.int32)
+        mask = np.ones((total, ACTION_COUNT), dtype=bool)
+        if self.config.mask_a0:
+            mask[:, NAVIGATE] = False
+        mask.flags.writeable = False
+        self._action_mask = mask
+        self._allowed = mask[0].copy()
+        self._ready = False
+
+    # ----------------------------------------------------------------- life cycle
+
+    def reset(self, seed: int | None = None) -> StepBatch:
+        """Draw new layouts and start a fresh trial for every agent."""
+        if seed is not None:
+            self.seed = seed
+        self._rng = np.random.default_rng(self.seed)
+        cfg, w_count, n = self.config, self.world_count, self.agent_count
+        total = w_count * n
+        self.layouts: list[Layout] = []
+        self._navmeshes: list[NavMesh] = []
+        self._spawners: list[Spawner] = []
+        shared = self.scenario.random_obstacles is None
+        for w in range(w_count):
+            if shared and w > 0:
+                self.layouts.append(self.layouts[0])
+                self._navmeshes.append(self._navmeshes[0])
+                self._spawners.append(self._spawners[0])
+                continue
+            layout = self.scenario.layout(self._rng, cfg)
+            self.layouts.append(layout)
+            self._navmeshes.append(NavMesh.build(layout, cfg.nav_inflation))
+            self._spawners.append(Spawner(self.scenario, layout, cfg, n))
+        self.arena_size = self.layouts[0].size
+        self._static = StaticIndex.build(
+            [layout.segments() for layout in self.layouts],
+            np.array([layout.half_size for layout in self.layouts]),
+            cfg.ray_range + cfg.agent_radius,
+        )
+        self.positions = np.zeros((w_count, n, 2))
+        self.headings = np.zeros((w_count, n))
+        self._pos = self.positions.reshape(total, 2)
+        self._head = self.headings.reshape(total)
+        self._previous = np.zeros_like(self.positions)
+        self.goals = np.zeros((total, 2))
+        self.starts = np.zeros((total, 2))
+        self.shortest = np.zeros(total)
+        self.travelled = np.zeros(total)
+        self.trial_steps = np.zeros(total, dtype=np.int32)
+        self.velocity = np.zeros(total)
+        self._moved = np.zeros(total)
+        self._deviated = np.zeros(total, dtype=bool)
+        self._rewards = np.zeros(total, dtype=np.float32)
+        self._outcomes = np.zeros(total, dtype=np.int8)
+        self.waypoints = np.zeros((total, 8, 2))
+        self.waypoint_count = np.zeros(total, dtype=np.int64)
+        self.waypoint_next = np.zeros(total, dtype=np.int64)
+        for w in range(w_count):
+            self._start_trials(w, np.arange(n))
+        self._ready = True
+        empty = np.zeros(0, dtype=np.int32)
+        return self._batch(
+            rewards=np.zeros(total, dtype=np.float32),
+            terminal=empty,
+            terminal_obs=np.zeros((0, self.spec.observation_size), dtype=np.float32),
+        )
+
+    def step(self, actions: np.ndarray) -> StepBatch:
+        """Advance every world by one step; ``actions`` holds one int per agent id."""
+        if not self._ready:
+            raise RuntimeError("step() called before reset()")
+        acts = self._check_actions(actions)
+        cfg = self.config
+        replan = np.flatnonzero(self._deviated & (acts == NAVIGATE))
+        if replan.size:
+            self._replan(replan)
+        np.copyto(self._previous, self.positions)
+        apply_actions(
+            self._pos, self._head, acts, self.waypoints, self.waypoint_count,
+            self.waypoint_next, cfg.speed, cfg.turn_rate_radians, self._moved,
+            self.velocity, self._deviated,
+        )  # fmt: skip
+        hit_agent = agent_contacts(self.positions, cfg.collision_distance).reshape(-1)
+        hit_static = static_contacts(
+            self._previous, self.positions, self._static, cfg.agent_radius
+        ).reshape(-1)
+        rw = cfg.rewards
+        ended_count = _settle(
+            self._pos, self.goals, acts, self._moved, hit_agent, hit_static,
+            self.trial_steps, self.travelled, cfg.arrival_radius, cfg.max_trial_steps,
+            rw.navigation, rw.collision, rw.arrival, rw.step, self._rewards, self._outcomes,
+        )  # fmt: skip
+        rewards = self._rewards.copy()
+        if ended_count == 0:
+            empty = np.zeros(0, dtype=np.int32)
+            return self._batch(rewards, empty, np.zeros((0, self.spec.observation_size), np.float32))
+        ended = np.flatnonzero(self._outcomes).astype(np.int32)
+        terminal_obs, _ = self._observe(ended)
+        trials = self._records(ended)
+        rewards[ended] = 0.0
+        worlds = ended // self.agent_count
+        for w in np.unique(worlds):
+            self._start_trials(int(w), ended[worlds == w] % self.agent_count)
+        return self._batch(rewards, ended, terminal_obs, trials)
+
+    # ----------------------------------------------------------------- internals
+
+    def _check_actions(self, actions: np.ndarray) -> np.ndarray:
+        acts = np.asarray(actions)
+        total = self.world_count * self.agent_count
+        if acts.shape not in ((total,), (self.world_count, self.agent_count)):
+            raise ValueError(f"actions: expected shape ({total},), got {acts.shape}")
+        if acts.dtype.kind not in "iu":
+            raise ValueError(f"actions: expected an integer dtype, got {acts.dtype}")
+        acts = acts.reshape(total).astype(np.int64, copy=False)
+        low, high = acts.min(), acts.max()
+        if low < 0 or high >= ACTION_COUNT:
+            bad = int(np.flatnonzero((acts < 0) | (acts >= ACTION_COUNT))[0])
+            raise ValueError(f"actions[{bad}]: {acts[bad]} is not in [0, {ACTION_COUNT})")
+        if self.config.mask_a0 and low == NAVIGATE:
+            bad = int(np.flatnonzero(acts == NAVIGATE)[0])
+            raise ValueError(f"actions[{bad}]: action 0 (navigate) is masked in this world")
+        return acts
+
+    def _observe(self, agents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        cfg = self.config
+        distance, hit = cast_rays(
+            self.positions, self.headings, self._static, cfg.agent_radius, cfg.ray_count,
+            cfg.ray_range, agents.astype(np.int64),
+        )  # fmt: skip
+        obs = np.empty((len(agents), self.spec.observation_size), dtype=np.float32)
+        encode_observations(
+            distance, hit, agents, self._pos, self._head, self.goals, self.waypoints,
+            self.waypoint_count, self.waypoint_next, self.velocity, cfg.ray_range,
+            self.arena_size, cfg.speed, cfg.observation == "default", obs,
+        )  # fmt: skip
+        return obs, hit
+
+    def _batch(
+        self,
+        rewards: np.ndarray,
+        terminal: np.ndarray,
+        terminal_obs: np.ndarray,
+        trials: np.ndarray | None = None,
+    ) -> StepBatch:
+        obs, hit = self._observe(self._ids)
+        outcomes = self._outcomes[terminal]
+        return StepBatch(
+            decision_agents=self._ids,
+            observations=obs,
+            rewards=rewards,
+            action_mask=self._action_mask,
+            terminal_agents=terminal,
+            terminal_observations=terminal_obs,
+            terminal_rewards=self._rewards[terminal],
+            outcomes=outcomes,
+            interrupted=outcomes == Outcome.TIMEOUT,
+            trials=trials if trials is not None else np.zeros(0, dtype=TRIAL_DTYPE),
+            seen_agents=count_seen_agents(hit).astype(np.int32),
+        )
+
+    def _records(self, ended: np.ndarray) -> np.ndarray:
+        trials = np.zeros(len(ended), dtype=TRIAL_DTYPE)
+        trials["world"] = ended // self.agent_count
+        trials["agent"] = ended % self.agent_count
+        trials["start"] = self.starts[ended]
+        trials["goal"] = self.goals[ended]
+        trials["shortest_length"] = self.shortest[ended]
+        trials["travelled"] = self.travelled[ended]
+        trials["steps"] = self.trial_steps[ended]
+        trials["outcome"] = self._outcomes[ended]
+        return trials
+
+    def _start_trials(self, world: int, slots: np.ndarray) -> None:
+        """Fresh start, goal and path for ``slots`` of ``world`` (re-initialisation)."""
+        n, cfg = self.agent_count, self.config
+        others = np.ones(n, dtype=bool)
+        others[slots] = False
+        occupied = self.positions[world][others]
+        pending = np.asarray(slots, dtype=np.int64)
+        navmesh, spawner = self._navmeshes[world], self._spawners[world]
+        for _ in range(_MAX_SPAWN_ROUNDS):
+            starts, goals, headings = spawner.sample(self._rng, pending, occupied)
+            waypoints, offsets, lengths = navmesh.plan_paths(starts, goals)
+            ok = np.isfinite(lengths) & (lengths >= cfg.min_trip_length)
+            for i in np.flatnonzero(ok):
+                a = world * n + int(pending[i])
+                self._set_path(a, waypoints[offsets[i] : offsets[i + 1]])
+                self._pos[a] = starts[i]
+                self._head[a] = headings[i]
+                self.starts[a] = starts[i]
+                self.goals[a] = goals[i]
+                self.shortest[a] = lengths[i] - cfg.arrival_radius
+            occupied = np.vstack([occupied, starts[ok]])
+            pending = pending[~ok]
+            if pending.size == 0:
+                break
+        else:
+            raise SpawnError(
+                f"{self.scenario.source}: spawn: no reachable goal found for slots "
+                f"{pending.tolist()} after {_MAX_SPAWN_ROUNDS} rounds"
+            )
+        agents = world * n + np.asarray(slots, dtype=np.int64)
+        self.travelled[agents] = 0.0
+        self.trial_steps[agents] = 0
+        self.velocity[agents] = 0.0
+        self._deviated[agents] = False
+
+    def _replan(self, agents: np.ndarray) -> None:
+        """New paths from where deviated agents stand now (they chose a0 again)."""
+        worlds = agents // self.agent_count
+        for w in np.unique(worlds):
+            chosen = agents[worlds == w]
+            waypoints, offsets, lengths = self._navmeshes[w].plan_paths(
+                self._pos[chosen], self.goals[chosen]
+            )
+            for i, a in enumerate(chosen):
+                if np.isfinite(lengths[i]):
+                    self._set_path(int(a), waypoints[offsets[i] : offsets[i + 1]])
+        self._deviated[agents] = False
+
+    def _set_path(self, agent: int, path: np.ndarray) -> None:
+        if len(path) > self.waypoints.shape[1]:
+            grown = np.zeros((len(self.waypoints), 2 * len(path), 2))
+            grown[:, : self.waypoints.shape[1]] = self.waypoints
+            self.waypoints = grown
+        self.waypoints[agent, : len(path)] = path
+        self.waypoint_count[agent] = len(path)
+        self.waypoint_next[agent] = 1
