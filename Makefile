@@ -1,11 +1,12 @@
-# `make test` builds .venv from nothing, installs everything and runs every test.
+# `make test` builds .venv and node_modules from nothing, installs everything and runs every test.
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
+NODE_STAMP := node_modules/.installed-stamp
 EXTRAS := server,gymnasium,pettingzoo,dev
 
-.PHONY: install test lint bench clean
+.PHONY: install test lint proto bench clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -13,16 +14,24 @@ $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m pip install -q -c constraints.txt -e '.[$(EXTRAS)]'
 	touch $(STAMP)
 
-install: $(STAMP)
+$(NODE_STAMP): package.json package-lock.json
+	npm ci --no-audit --no-fund
+	touch $(NODE_STAMP)
+
+install: $(STAMP) $(NODE_STAMP)
 
 lint: install
 	$(VENV)/bin/ruff check .
+	node_modules/.bin/buf lint
 
-test: install lint
+proto: install
+	$(PY) scripts/generate_proto.py
+
+test: lint
 	$(PY) -m pytest -q
 
 bench: install
 	$(VENV)/bin/swarmnav-bench sim --scenario basic --agents 80 --worlds 1
 
 clean:
-	rm -rf $(VENV) .pytest_cache
+	rm -rf $(VENV) node_modules .pytest_cache

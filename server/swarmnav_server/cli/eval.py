@@ -16,7 +16,7 @@ def agent_counts(text: str) -> list[int]:
     try:
         counts = [int(part) for part in text.split(",")]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--agents: expected integers like 40,80, got {text!r}")
+        raise argparse.ArgumentTypeError(f"--agents: expected integers like 40,80, got {text!r}") from None
     if not counts or min(counts) < 1:
         raise argparse.ArgumentTypeError(f"--agents: every count must be >= 1, got {text!r}")
     return counts

@@ -76,6 +76,8 @@ class WorldConfig:
             raise ConfigError(f"safe_distance: must be a finite number > 0, got {self.safe_distance!r}")
         if not isinstance(self.mask_a0, bool):
             raise ConfigError(f"mask_a0: must be a boolean, got {self.mask_a0!r}")
+        if not isinstance(self.rewards, RewardConfig):
+            raise ConfigError(f"rewards: must be a RewardConfig, got {self.rewards!r}")
         for term in dataclasses.fields(RewardConfig):
             value = getattr(self.rewards, term.name)
             if not (isinstance(value, int | float) and math.isfinite(value)):

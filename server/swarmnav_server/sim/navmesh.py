@@ -40,9 +40,7 @@ class NavMesh:
         self.free_space = free_space
         self._neighbours = _neighbours(self.triangles)
         self._boundary = np.flatnonzero(self._neighbours.ravel() < 0).astype(np.int64)
-        self._grid_origin, self._grid_cell, self._grid_n, self._cell_start, self._cell_triangles = (
-            _bucket_grid(self.triangles)
-        )
+        self._locator = (self.triangles, *_bucket_grid(self.triangles))
 
     @classmethod
     def build(cls, layout: Layout, inflation: float) -> NavMesh:
@@ -67,7 +65,7 @@ class NavMesh:
             clearance = shapely.distance(shapely.boundary(buffers), obstacles)
             obstacles = shapely.buffer(obstacles, d * d / clearance, quad_segs=QUAD_SEGS)
         free = shapely.difference(arena, shapely.union_all(obstacles))
-        parts = [p for p in shapely.get_parts(free) if isinstance(p, shapely.Polygon) and p.area > 0]
+        parts = [p for p in shapely.get_parts(free) if p.geom_type == "Polygon" and p.area > 0]
         triangles, components = [np.empty((0, 3, 2))], [np.empty(0, dtype=np.int64)]
         for label, part in enumerate(parts):
             cells = shapely.get_parts(shapely.constrained_delaunay_triangles(part))
@@ -88,7 +86,7 @@ class NavMesh:
     def locate(self, points: np.ndarray) -> np.ndarray:
         """Triangle index of each ``(k, 2)`` point, ``-1`` outside free space."""
         pts = _points(points, "points")
-        return _locate_all(pts, *self._grid_args())
+        return _locate_all(pts, self._locator)
 
     def component_of(self, points: np.ndarray) -> np.ndarray:
         """Connected-component label of each ``(k, 2)`` point, ``-1`` outside free space."""
@@ -128,17 +126,7 @@ class NavMesh:
         s, g = _points(starts, "starts"), _points(goals, "goals")
         if len(s) != len(g):
             raise ValueError(f"goals: expected {len(s)} points to match starts, got {len(g)}")
-        return _plan(s, g, self._neighbours, self.components, self._boundary, *self._grid_args())
-
-    def _grid_args(self) -> tuple:
-        return (
-            self.triangles,
-            self._grid_origin,
-            self._grid_cell,
-            self._grid_n,
-            self._cell_start,
-            self._cell_triangles,
-        )
+        return _plan(s, g, self._neighbours, self.components, self._boundary, self._locator)
 
 
 def _points(points: np.ndarray, name: str) -> np.ndarray:
@@ -211,10 +199,10 @@ def _locate(x, y, tri, origin, cell, n, cell_start, cell_triangles):
 
 
 @njit(cache=True)
-def _locate_all(points, tri, origin, cell, n, cell_start, cell_triangles):
+def _locate_all(points, locator):
     out = np.empty(len(points), dtype=np.int64)
     for p in range(len(points)):
-        out[p] = _locate(points[p, 0], points[p, 1], tri, origin, cell, n, cell_start, cell_triangles)
+        out[p] = _locate(points[p, 0], points[p, 1], *locator)
     return out
 
 
@@ -321,8 +309,8 @@ def _append(out, m, x, y):
 def _funnel(left, right, n, out, m):
     """Simple stupid funnel over portals 0..n-1 (0 = start, n-1 = goal, both degenerate).
 
-    Appends the corners and the goal to ``out`` after ``out[m - 1]`` (the start);
-    returns the new point count.
+    Appends the corners to ``out`` after ``out[m - 1]`` (the start); returns the new
+    point count.
     """
     ax, ay = left[0, 0], left[0, 1]
     lx, ly, rx, ry = ax, ay, ax, ay
@@ -345,65 +333,75 @@ def _funnel(left, right, n, out, m):
             if same or _cross(ax, ay, rx, ry, plx, ply) > 0.0:
                 lx, ly, left_i = plx, ply, i
             else:  # the left side crosses the right: the right vertex is a corner
+                if right_i == n - 1:  # that vertex is the goal
+                    break
                 ax, ay, apex_i = rx, ry, right_i
                 m = _append(out, m, ax, ay)
                 lx, ly, rx, ry, left_i, right_i = ax, ay, ax, ay, apex_i, apex_i
                 i = apex_i + 1
                 continue
         i += 1
-    return _append(out, m, left[n - 1, 0], left[n - 1, 1])
+    return m
 
 
 @njit(cache=True)
-def _plan(starts, goals, nbr, comp, boundary, tri, origin, cell, n, cell_start, cell_triangles):
-    k, t_count = len(starts), len(tri)
+def _plan_one(s, g, nbr, comp, boundary, locator, work, out, m):
+    """Append the path from s to g to ``out`` at row m; returns (new row count, length)."""
+    tri = locator[0]
+    cost, parent, entry, closed, keys, nodes, corridor, left, right = work
+    sx, sy, gx, gy = s[0], s[1], g[0], g[1]
+    t1 = _locate(gx, gy, *locator)
+    if t1 < 0:
+        return m, np.inf
+    first = m
+    out[m, 0], out[m, 1] = sx, sy
+    m += 1
+    t0 = _locate(sx, sy, *locator)
+    if t0 < 0:
+        t0, sx, sy = _snap(sx, sy, tri, boundary)
+        m = _append(out, m, sx, sy)
+    if comp[t0] != comp[t1]:
+        return first, np.inf
+    if not _astar(tri, nbr, t0, sx, sy, t1, gx, gy, cost, parent, entry, closed, keys, nodes):
+        return first, np.inf
+    c, t = 0, t1
+    while t >= 0:
+        corridor[c], t, c = t, parent[t], c + 1
+    left[0, 0], left[0, 1], right[0, 0], right[0, 1] = sx, sy, sx, sy
+    for q in range(1, c):  # portal from corridor[c - q] into corridor[c - q - 1]
+        a, b = corridor[c - q], corridor[c - q - 1]
+        e = 0 if nbr[a, 0] == b else (1 if nbr[a, 1] == b else 2)
+        right[q, 0], right[q, 1] = tri[a, e, 0], tri[a, e, 1]
+        left[q, 0], left[q, 1] = tri[a, (e + 1) % 3, 0], tri[a, (e + 1) % 3, 1]
+    left[c, 0], left[c, 1], right[c, 0], right[c, 1] = gx, gy, gx, gy
+    m = _funnel(left, right, c + 1, out, m)
+    out[m, 0], out[m, 1] = gx, gy
+    m += 1
+    length = 0.0
+    for w in range(first + 1, m):
+        length += math.hypot(out[w, 0] - out[w - 1, 0], out[w, 1] - out[w - 1, 1])
+    return m, length
+
+
+@njit(cache=True)
+def _plan(starts, goals, nbr, comp, boundary, locator):
+    k, t_count = len(starts), len(locator[0])
+    work = (
+        np.empty(t_count),  # cost
+        np.empty(t_count, dtype=np.int64),  # parent
+        np.empty((t_count, 2)),  # entry point
+        np.empty(t_count, dtype=np.bool_),  # closed
+        np.empty(3 * t_count + 1),  # heap keys
+        np.empty(3 * t_count + 1, dtype=np.int64),  # heap nodes
+        np.empty(t_count, dtype=np.int64),  # corridor
+        np.empty((t_count + 1, 2)),  # portal left ends
+        np.empty((t_count + 1, 2)),  # portal right ends
+    )
     out = np.empty((k * (t_count + 3), 2))
     offsets = np.zeros(k + 1, dtype=np.int64)
-    lengths = np.full(k, np.inf)
-    cost, closed = np.empty(t_count), np.empty(t_count, dtype=np.bool_)
-    parent, entry = np.empty(t_count, dtype=np.int64), np.empty((t_count, 2))
-    keys, nodes = np.empty(3 * t_count + 1), np.empty(3 * t_count + 1, dtype=np.int64)
-    corridor = np.empty(t_count, dtype=np.int64)
-    left, right = np.empty((t_count + 1, 2)), np.empty((t_count + 1, 2))
+    lengths = np.empty(k)
     m = 0
     for p in range(k):
-        offsets[p + 1] = m
-        sx, sy, gx, gy = starts[p, 0], starts[p, 1], goals[p, 0], goals[p, 1]
-        t1 = _locate(gx, gy, tri, origin, cell, n, cell_start, cell_triangles)
-        if t1 < 0:
-            continue
-        t0 = _locate(sx, sy, tri, origin, cell, n, cell_start, cell_triangles)
-        first = m
-        out[m, 0], out[m, 1] = sx, sy
-        m += 1
-        if t0 < 0:
-            t0, sx, sy = _snap(sx, sy, tri, boundary)
-            m = _append(out, m, sx, sy)
-        if comp[t0] != comp[t1] or not _astar(
-            tri, nbr, t0, sx, sy, t1, gx, gy, cost, parent, entry, closed, keys, nodes
-        ):
-            m = first
-            continue
-        c = 0
-        t = t1
-        while t >= 0:
-            corridor[c] = t
-            t = parent[t]
-            c += 1
-        left[0, 0], left[0, 1], right[0, 0], right[0, 1] = sx, sy, sx, sy
-        for q in range(1, c):  # portal between corridor[c - q] and corridor[c - q - 1]
-            a, b = corridor[c - q], corridor[c - q - 1]
-            e = 0 if nbr[a, 0] == b else (1 if nbr[a, 1] == b else 2)
-            right[q, 0], right[q, 1] = tri[a, e, 0], tri[a, e, 1]
-            left[q, 0], left[q, 1] = tri[a, (e + 1) % 3, 0], tri[a, (e + 1) % 3, 1]
-        left[c, 0], left[c, 1], right[c, 0], right[c, 1] = gx, gy, gx, gy
-        m = _funnel(left, right, c + 1, out, m)
-        if m - first == 1:  # start == goal
-            out[m, 0], out[m, 1] = gx, gy
-            m += 1
-        length = 0.0
-        for w in range(first + 1, m):
-            length += math.hypot(out[w, 0] - out[w - 1, 0], out[w, 1] - out[w - 1, 1])
-        lengths[p] = length
+        m, lengths[p] = _plan_one(starts[p], goals[p], nbr, comp, boundary, locator, work, out, m)
         offsets[p + 1] = m
     return out[:m].copy(), offsets, lengths

@@ -18,6 +18,7 @@ from numba import njit
 
 # Relative slack on distances compared against a cell's reach, far above rounding error.
 _SLACK = 1e-9
+_MAX_CELLS_PER_SIDE = 2048
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,7 +79,14 @@ class StaticIndex:
         first_segment = first_cell = 0
         for w, (segs, half) in enumerate(zip(segments_per_world, half_sizes, strict=True)):
             segs = np.asarray(segs, dtype=np.float64).reshape(-1, 4)
+            if not (np.isfinite(segs).all() and math.isfinite(half) and half > 0):
+                raise ValueError(f"world {w}: segments and half size must be finite, half > 0")
             n = int(2.0 * half // cell_size) + 1
+            if n > _MAX_CELLS_PER_SIDE:
+                raise ValueError(
+                    f"cell_size: {cell_size} gives a {n}x{n} grid for world {w}; "
+                    f"at most {_MAX_CELLS_PER_SIDE} cells per side"
+                )
             origins[w] = -half
             worlds[w] = first_segment, first_segment + len(segs), first_cell, n, n
             cells, ids = _cells_within_reach(segs, origins[w], n, cell_size)
@@ -122,11 +130,12 @@ def _cells_within_reach(
     corner_x, corner_y = origin[0] + ix * cell_size, origin[1] + iy * cell_size
     boxes = shapely.box(corner_x, corner_y, corner_x + cell_size, corner_y + cell_size)
     lines = shapely.linestrings(segs[ids].reshape(-1, 2, 2))
-    near = shapely.distance(lines, boxes) <= reach
+    with np.errstate(all="ignore"):  # minute segments: GEOS may answer NaN, kept as near
+        near = ~(shapely.distance(lines, boxes) > reach)
     return cells[near], ids[near]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def static_range(worlds, origins, cell_start, cell_size, w, x, y, reach):
     """Where to find world ``w``'s segments within ``reach`` of point (x, y).
 
@@ -191,7 +200,7 @@ def bucket_agents(positions, reach):
     return frames, shapes, start, order
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cell_index(v, origin, size, n):
     """The cell along one axis holding coordinate ``v``, clamped to ``0..n-1``."""
     k = int((v - origin) / size)  # truncation is floor here: negatives clamp to 0

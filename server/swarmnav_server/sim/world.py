@@ -33,7 +33,7 @@ from .observation import ObservationField, encode_observations, observation_layo
 from .scenario import Scenario
 from .sensors import cast_rays, count_seen_agents
 from .spatial import StaticIndex
-from .spawning import SpawnError, Spawner
+from .spawning import Spawner, SpawnError
 
 _MAX_SPAWN_ROUNDS = 100
 
@@ -193,7 +193,7 @@ class World:
                 self._navmeshes.append(self._navmeshes[0])
                 self._spawners.append(self._spawners[0])
                 continue
-            layout = self.scenario.layout(self._rng, cfg)
+            layout = self.scenario.layout(self._rng, cfg, agent_count=n)
             self.layouts.append(layout)
             self._navmeshes.append(NavMesh.build(layout, cfg.nav_inflation))
             self._spawners.append(Spawner(self.scenario, layout, cfg, n))
@@ -268,6 +268,39 @@ class World:
         for w in np.unique(worlds):
             self._start_trials(int(w), ended[worlds == w] % self.agent_count)
         return self._batch(rewards, ended, terminal_obs, trials)
+
+    def place(
+        self, agent_id: int, position: np.ndarray, goal: np.ndarray, heading: float | None = None
+    ) -> None:
+        """Start a new trial for one agent from ``position`` to ``goal`` (scripted setups).
+
+        The path is planned on the agent's navmesh; ``heading`` defaults to facing the
+        goal. Observations refresh at the next step.
+
+        Raises:
+            ValueError: the agent id is unknown or the goal cannot be reached.
+        """
+        if not self._ready:
+            raise RuntimeError("place() called before reset()")
+        if not 0 <= agent_id < len(self._ids):
+            raise ValueError(f"agent_id: {agent_id} is not in [0, {len(self._ids)})")
+        start = np.asarray(position, dtype=np.float64).reshape(2)
+        target = np.asarray(goal, dtype=np.float64).reshape(2)
+        navmesh = self._navmeshes[agent_id // self.agent_count]
+        waypoints, offsets, lengths = navmesh.plan_paths(start[None], target[None])
+        if not np.isfinite(lengths[0]):
+            raise ValueError(f"goal: {target.tolist()} is not reachable from {start.tolist()}")
+        self._set_path(agent_id, waypoints[offsets[0] : offsets[1]])
+        delta = target - start
+        self._pos[agent_id] = start
+        self._head[agent_id] = np.arctan2(delta[1], delta[0]) if heading is None else heading
+        self.starts[agent_id] = start
+        self.goals[agent_id] = target
+        self.shortest[agent_id] = lengths[0] - self.config.arrival_radius
+        self.travelled[agent_id] = 0.0
+        self.trial_steps[agent_id] = 0
+        self.velocity[agent_id] = 0.0
+        self._deviated[agent_id] = False
 
     # ----------------------------------------------------------------- internals
 

@@ -1,0 +1,107 @@
+"""`swarmnav-server`: serve the simulator over gRPC until SIGTERM or SIGINT.
+
+When ready it prints one line, ``swarmnav-server listening on HOST:PORT``, to stdout
+(``--port 0`` picks a free port); logs go to stderr. On SIGTERM or SIGINT it shuts down
+gracefully (see `swarmnav_server.service.server`) and exits 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+
+from ..service.server import ServerOptions, SimulatorServer
+
+DEFAULTS = ServerOptions()
+LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
+def _port(text: str) -> int:
+    value = int(text)
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be in [0, 65535], got {text}")
+    return value
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="swarmnav-server", description=__doc__.splitlines()[0])
+    p.add_argument("--host", default=DEFAULTS.host, help="address to bind (default %(default)s)")
+    p.add_argument("--port", type=_port, default=DEFAULTS.port, help="0 = any free port")
+    p.add_argument("--max-sessions", type=_positive_int, default=DEFAULTS.max_sessions)
+    p.add_argument(
+        "--max-agents", type=_positive_int, default=DEFAULTS.max_agents_per_session,
+        help="agents per session, world_count x agent_count (default %(default)s)",
+    )  # fmt: skip
+    p.add_argument(
+        "--max-worlds", type=_positive_int, default=DEFAULTS.max_worlds_per_session,
+        help="worlds per session (default %(default)s)",
+    )  # fmt: skip
+    p.add_argument(
+        "--max-message-bytes", type=_positive_int, default=DEFAULTS.max_message_bytes,
+        help="largest request or response (default %(default)s)",
+    )  # fmt: skip
+    p.add_argument(
+        "--idle-timeout", type=_positive_float, default=DEFAULTS.session_idle_timeout_seconds,
+        help="seconds after which an unused session is closed (default %(default)s)",
+    )  # fmt: skip
+    p.add_argument("--workers", type=_positive_int, default=DEFAULTS.worker_threads,
+                   help="rpc worker threads; each open stream holds one (default %(default)s)")
+    p.add_argument(
+        "--shutdown-grace", type=_positive_float, default=DEFAULTS.shutdown_grace_seconds,
+        help="seconds open calls get to finish on shutdown (default %(default)s)",
+    )  # fmt: skip
+    return p
+
+
+def options_from(args: argparse.Namespace) -> ServerOptions:
+    return ServerOptions(
+        host=args.host,
+        port=args.port,
+        max_sessions=args.max_sessions,
+        max_agents_per_session=args.max_agents,
+        max_worlds_per_session=args.max_worlds,
+        max_message_bytes=args.max_message_bytes,
+        session_idle_timeout_seconds=args.idle_timeout,
+        worker_threads=args.workers,
+        shutdown_grace_seconds=args.shutdown_grace,
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO, stream=sys.stderr, format=LOG_FORMAT)
+    stop = threading.Event()
+    for signum in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(signum, lambda *_: stop.set())
+    try:
+        server = SimulatorServer(options_from(args)).start()
+    except (RuntimeError, OSError, ValueError) as exc:
+        print(f"swarmnav-server: {exc}", file=sys.stderr)
+        return 1
+    print(f"swarmnav-server listening on {server.address}", flush=True)
+    while not stop.wait(1.0):
+        pass
+    logging.getLogger(__name__).info("signal received, shutting down")
+    server.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,166 @@
+"""`SimulatorServer`: the grpc.Server with the simulator, health and reflection services.
+
+Shutdown is graceful: health turns NOT_SERVING first, new requests and new stream
+messages are refused UNAVAILABLE, steps in flight finish and are delivered, and only
+after ``shutdown_grace_seconds`` are calls still open (idle streams) cancelled.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Mapping
+from concurrent import futures
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+
+import grpc
+from grpc_health.v1 import health, health_pb2, health_pb2_grpc
+from grpc_reflection.v1alpha import reflection
+from swarmnav.v1 import simulator_pb2, simulator_pb2_grpc
+
+from ..sim.config import WorldConfig
+from ..sim.scenario import Scenario, builtin_scenarios
+from .convert import Limits
+from .servicer import SimulatorServicer
+from .sessions import SessionStore
+
+log = logging.getLogger(__name__)
+
+SERVICE_NAME = simulator_pb2.DESCRIPTOR.services_by_name["SimulatorService"].full_name
+
+
+@dataclass(frozen=True)
+class ServerOptions:
+    """What `swarmnav-server` takes on its command line."""
+
+    host: str = "127.0.0.1"
+    port: int = 50051  # 0: any free port
+    max_sessions: int = 64
+    max_agents_per_session: int = 10_000
+    max_worlds_per_session: int = 64
+    max_message_bytes: int = 64 << 20
+    session_idle_timeout_seconds: float = 600.0
+    worker_threads: int = 16
+    shutdown_grace_seconds: float = 5.0
+
+    @property
+    def limits(self) -> Limits:
+        return Limits(
+            max_sessions=self.max_sessions,
+            max_agents_per_session=self.max_agents_per_session,
+            max_worlds_per_session=self.max_worlds_per_session,
+            max_message_bytes=self.max_message_bytes,
+            session_idle_timeout_seconds=self.session_idle_timeout_seconds,
+        )
+
+
+def server_version() -> str:
+    try:
+        return metadata.version("swarmnav")
+    except metadata.PackageNotFoundError:
+        return "0+unknown"
+
+
+def scenario_definitions(scenarios: Mapping[str, Scenario]) -> dict[str, str]:
+    """Each scenario's file text, by name ("" for one that came from no file)."""
+    texts = {}
+    for name, scenario in scenarios.items():
+        path = Path(scenario.source)
+        texts[name] = path.read_text(encoding="utf-8") if path.is_file() else ""
+    return texts
+
+
+class SimulatorServer:
+    """A swarmnav gRPC server; `start` binds and serves, `stop` shuts down gracefully.
+
+    Example:
+        >>> server = SimulatorServer(ServerOptions(port=0)).start()  # doctest: +SKIP
+        >>> server.address  # doctest: +SKIP
+        '127.0.0.1:40123'
+        >>> server.stop()  # doctest: +SKIP
+
+    Args:
+        options: address, limits and threads.
+        scenarios: the scenarios known by name (default: `builtin_scenarios()`).
+        default_config: the config Reset overrides apply to (default: the paper's).
+    """
+
+    def __init__(
+        self,
+        options: ServerOptions,
+        scenarios: Mapping[str, Scenario] | None = None,
+        default_config: WorldConfig | None = None,
+    ) -> None:
+        self.options = options
+        scenarios = builtin_scenarios() if scenarios is None else scenarios
+        self.sessions = SessionStore(options.max_sessions, options.session_idle_timeout_seconds)
+        self.draining = threading.Event()
+        self._health_pool = futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="swarmnav-health")
+        self.health = health.HealthServicer(
+            experimental_non_blocking=True, experimental_thread_pool=self._health_pool
+        )
+        servicer = SimulatorServicer(
+            self.sessions, scenarios, scenario_definitions(scenarios),
+            default_config or WorldConfig(), options.limits, server_version(), self.draining,
+        )  # fmt: skip
+        self._grpc = grpc.server(
+            futures.ThreadPoolExecutor(
+                max_workers=options.worker_threads, thread_name_prefix="swarmnav-rpc"
+            ),
+            options=[
+                ("grpc.max_receive_message_length", options.max_message_bytes),
+                ("grpc.max_send_message_length", options.max_message_bytes),
+                ("grpc.so_reuseport", 0),
+            ],
+        )
+        simulator_pb2_grpc.add_SimulatorServiceServicer_to_server(servicer, self._grpc)
+        health_pb2_grpc.add_HealthServicer_to_server(self.health, self._grpc)
+        reflection.enable_server_reflection(
+            (SERVICE_NAME, health.SERVICE_NAME, reflection.SERVICE_NAME), self._grpc
+        )
+        self.port = 0
+        self._stopped = threading.Event()
+
+    @property
+    def address(self) -> str:
+        host = self.options.host
+        return f"[{host}]:{self.port}" if ":" in host else f"{host}:{self.port}"
+
+    def start(self) -> SimulatorServer:
+        """Bind (a free port when ``options.port`` is 0), serve, report SERVING.
+
+        Raises:
+            RuntimeError: the address cannot be bound.
+        """
+        host = self.options.host
+        target = f"[{host}]:{self.options.port}" if ":" in host else f"{host}:{self.options.port}"
+        self.port = self._grpc.add_insecure_port(target)
+        if not self.port:
+            raise RuntimeError(f"cannot bind {target}")
+        self._grpc.start()
+        self.sessions.start_reaper()
+        for name in ("", SERVICE_NAME):
+            self.health.set(name, health_pb2.HealthCheckResponse.SERVING)
+        log.info("serving %s on %s", SERVICE_NAME, self.address)
+        return self
+
+    def stop(self, grace: float | None = None) -> None:
+        """Graceful shutdown: NOT_SERVING, refuse new work, let in-flight calls finish."""
+        if self._stopped.is_set():
+            return
+        self._stopped.set()
+        self.health.enter_graceful_shutdown()
+        self.draining.set()
+        wait = self.options.shutdown_grace_seconds if grace is None else grace
+        self._grpc.stop(wait).wait()
+        self.sessions.stop_reaper()
+        self._health_pool.shutdown(wait=False)
+        log.info("stopped")
+
+    def __enter__(self) -> SimulatorServer:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()

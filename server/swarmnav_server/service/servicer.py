@@ -1,0 +1,132 @@
+"""`SimulatorServicer`: the gRPC face of the session store; it only delegates.
+
+Every refusal becomes a gRPC status at this boundary: `RequestError` keeps its code and
+message, anything unexpected is logged and answered with INTERNAL. No request can take
+the server down.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+
+import grpc
+from swarmnav.v1 import simulator_pb2 as pb
+from swarmnav.v1 import simulator_pb2_grpc
+
+from ..sim.config import WorldConfig
+from ..sim.scenario import Scenario
+from . import convert
+from .convert import Limits, RequestError
+from .sessions import SessionStore
+
+log = logging.getLogger(__name__)
+
+
+class SimulatorServicer(simulator_pb2_grpc.SimulatorServiceServicer):
+    """swarmnav.v1.SimulatorService over a `SessionStore`.
+
+    Args:
+        store: the sessions.
+        scenarios: the scenarios known by name.
+        definitions: each scenario's YAML text, by name.
+        default_config: the config Reset overrides apply to.
+        limits: the limits Reset enforces and GetSpec reports.
+        server_version: the version GetSpec reports.
+        draining: once set, every new request or stream message is refused UNAVAILABLE.
+    """
+
+    def __init__(
+        self,
+        store: SessionStore,
+        scenarios: Mapping[str, Scenario],
+        definitions: Mapping[str, str],
+        default_config: WorldConfig,
+        limits: Limits,
+        server_version: str,
+        draining: threading.Event,
+    ) -> None:
+        self._store = store
+        self._scenarios = dict(scenarios)
+        self._default_config = default_config
+        self._limits = limits
+        self._draining = draining
+        self._spec = convert.get_spec_response(
+            server_version, default_config, list(self._scenarios), limits
+        )
+        self._listing = pb.ListScenariosResponse(
+            scenarios=[
+                convert.scenario_info(self._scenarios[name], definitions.get(name, ""))
+                for name in sorted(self._scenarios)
+            ]
+        )
+
+    def GetSpec(
+        self, request: pb.GetSpecRequest, context: grpc.ServicerContext
+    ) -> pb.GetSpecResponse:
+        with self._refusals(context):
+            return self._spec
+
+    def ListScenarios(
+        self, request: pb.ListScenariosRequest, context: grpc.ServicerContext
+    ) -> pb.ListScenariosResponse:
+        with self._refusals(context):
+            return self._listing
+
+    def Reset(self, request: pb.ResetRequest, context: grpc.ServicerContext) -> pb.ResetResponse:
+        with self._refusals(context):
+            params = convert.reset_params(
+                request, self._scenarios, self._default_config, self._limits
+            )
+            return self._store.reset(params, request.session_id)
+
+    def Step(self, request: pb.StepRequest, context: grpc.ServicerContext) -> pb.StepResponse:
+        with self._refusals(context):
+            response = pb.StepResponse()
+            self._store.step(request.session_id, request.actions, response.batch)
+            return response
+
+    def StreamSteps(
+        self, request_iterator: Iterator[pb.StreamStepsRequest], context: grpc.ServicerContext
+    ) -> Iterator[pb.StreamStepsResponse]:
+        with self._refusals(context):
+            session_id: str | None = None
+            for request in request_iterator:
+                self._check_serving()
+                if session_id is None:
+                    session_id = request.session_id
+                elif request.session_id != session_id:
+                    raise convert.invalid(
+                        f"session_id: {request.session_id[:64]!r} differs from {session_id!r}, "
+                        "the session this stream started with"
+                    )
+                response = pb.StreamStepsResponse()
+                self._store.step(session_id, request.actions, response.batch)
+                yield response
+
+    def Close(self, request: pb.CloseRequest, context: grpc.ServicerContext) -> pb.CloseResponse:
+        with self._refusals(context):
+            self._store.close(request.session_id)
+            return pb.CloseResponse()
+
+    def _check_serving(self) -> None:
+        if self._draining.is_set():
+            raise RequestError(grpc.StatusCode.UNAVAILABLE, "server is shutting down")
+
+    @contextmanager
+    def _refusals(self, context: grpc.ServicerContext) -> Iterator[None]:
+        """Refuse a draining server's requests; turn every exception into a status."""
+        try:
+            self._check_serving()
+            yield
+        except RequestError as exc:
+            context.abort(exc.code, exc.message)
+        except grpc.RpcError:
+            if context.is_active():
+                raise
+            # The client went away while the stream waited for its next request.
+        except Exception as exc:
+            log.exception("unexpected error while serving a request")
+            context.abort(grpc.StatusCode.INTERNAL, f"internal error: {type(exc).__name__}: {exc}")

@@ -1,0 +1,252 @@
+"""Sessions: one `World` each, stepped under its own lock, kept in a bounded store.
+
+A session is created by a Reset with no id and is *ready* once a Reset has built its
+world. A session that is not ready (its first Reset is still running or failed, or a
+step failed inside the simulator) refuses steps with FAILED_PRECONDITION until a Reset
+succeeds. Sessions idle longer than the timeout are dropped, lazily on access and by a
+periodic sweep (`SessionStore.start_reaper`); a session in use is never dropped.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+import uuid
+from collections.abc import Callable
+
+import grpc
+import numpy as np
+from swarmnav.v1 import simulator_pb2 as pb
+
+from ..sim.spawning import SpawnError
+from ..sim.world import StepBatch, World
+from .convert import BatchEncoder, RequestError, ResetParams, behavior_spec, decode_actions
+
+log = logging.getLogger(__name__)
+
+
+class Session:
+    """One client's worlds; every method takes the session lock."""
+
+    def __init__(self, session_id: str, clock: Callable[[], float] = time.monotonic) -> None:
+        self.id = session_id
+        self.lock = threading.Lock()
+        self.last_used = clock()
+        self._world: World | None = None
+        self._encoder: BatchEncoder | None = None
+        self._spec: pb.BehaviorSpec | None = None
+        self._ids = np.zeros(0, dtype=np.int32)
+        self._mask = np.zeros((0, 6), dtype=bool)
+        self._step_index = 0
+        self._broken = ""
+
+    @property
+    def ready(self) -> bool:
+        return self._world is not None
+
+    def reset(self, params: ResetParams, response: pb.ResetResponse) -> None:
+        """Build a new world from ``params`` and fill ``response``; on failure nothing changes.
+
+        Raises:
+            RequestError: INVALID_ARGUMENT when the world cannot be built as asked.
+        """
+        with self.lock:
+            try:
+                world = World(
+                    params.scenario, params.config, agent_count=params.agent_count,
+                    world_count=params.world_count, seed=params.seed,
+                )  # fmt: skip
+                batch = world.reset()
+            except (ValueError, SpawnError) as exc:  # ScenarioError, ConfigError among them
+                raise RequestError(grpc.StatusCode.INVALID_ARGUMENT, str(exc)) from None
+            fields = world.spec.observation_fields
+            encoder = BatchEncoder(fields, params.observation_dtype, world.agent_count)
+            spec = behavior_spec(fields, params.observation_dtype, world.spec.action_names)
+            response.session_id = self.id
+            response.behavior_spec.CopyFrom(spec)
+            encoder.write(batch, 0, response.batch)
+            self._world, self._encoder, self._spec = world, encoder, spec
+            self._step_index = 0
+            self._broken = ""
+            self._remember(batch)
+
+    def step(self, actions: pb.ActionBatch, target: pb.StepBatch) -> None:
+        """Apply ``actions`` and fill the empty message ``target`` with the next batch.
+
+        Raises:
+            RequestError: FAILED_PRECONDITION before a successful Reset; INVALID_ARGUMENT
+                for bad actions (the session is then unchanged).
+        """
+        with self.lock:
+            world, encoder = self._world, self._encoder
+            if world is None or encoder is None:
+                reason = self._broken or "it has not been successfully reset"
+                raise RequestError(
+                    grpc.StatusCode.FAILED_PRECONDITION,
+                    f"session_id: session {self.id} cannot step: {reason}; call Reset first",
+                )
+            acts = decode_actions(actions, self._ids, self._mask)
+            try:
+                batch = world.step(acts)
+            except ValueError as exc:  # World.step validates before it mutates anything
+                raise RequestError(grpc.StatusCode.INVALID_ARGUMENT, f"actions.{exc}") from None
+            except BaseException as exc:
+                self._world = self._encoder = None
+                self._broken = f"its step {self._step_index + 1} failed ({type(exc).__name__})"
+                raise
+            self._step_index += 1
+            encoder.write(batch, self._step_index, target)
+            self._remember(batch)
+
+    def _remember(self, batch: StepBatch) -> None:
+        """The ids and mask the next actions must match."""
+        self._ids = batch.decision_agents
+        self._mask = batch.action_mask
+
+
+class SessionStore:
+    """The open sessions, bounded in number, expiring after ``idle_timeout`` seconds idle."""
+
+    def __init__(
+        self,
+        max_sessions: int,
+        idle_timeout: float,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.max_sessions = max_sessions
+        self.idle_timeout = idle_timeout
+        self._clock = clock
+        self._sessions: dict[str, Session] = {}
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._reaper: threading.Thread | None = None
+
+    def __len__(self) -> int:
+        with self._lock:
+            return len(self._sessions)
+
+    def create(self) -> Session:
+        """A new, not yet ready session under a fresh random id.
+
+        Raises:
+            RequestError: RESOURCE_EXHAUSTED when max_sessions are open.
+        """
+        with self._lock:
+            self._sweep_locked()
+            if len(self._sessions) >= self.max_sessions:
+                raise RequestError(
+                    grpc.StatusCode.RESOURCE_EXHAUSTED,
+                    f"session_id: {len(self._sessions)} sessions are open, the limit "
+                    f"(max_sessions); close one or wait for idle ones to expire",
+                )
+            session = Session(uuid.uuid4().hex, self._clock)
+            self._sessions[session.id] = session
+            return session
+
+    def get(self, session_id: str) -> Session:
+        """The open session ``session_id``, marked as used now.
+
+        Raises:
+            RequestError: NOT_FOUND for an unknown, closed or expired session.
+        """
+        now = self._clock()
+        with self._lock:
+            session = self._sessions.get(session_id)
+            if session is not None and self._expired(session, now):
+                del self._sessions[session_id]
+                session = None
+            if session is None:
+                raise RequestError(grpc.StatusCode.NOT_FOUND, self._unknown(session_id))
+            session.last_used = now
+            return session
+
+    def touch(self, session: Session) -> None:
+        """Mark ``session`` as used now (after a long operation)."""
+        session.last_used = self._clock()
+
+    def close(self, session_id: str) -> None:
+        """Drop a session. Raises RequestError NOT_FOUND when it is not open."""
+        with self._lock:
+            if self._sessions.pop(session_id, None) is None:
+                raise RequestError(grpc.StatusCode.NOT_FOUND, self._unknown(session_id))
+
+    def discard(self, session: Session) -> None:
+        """Drop ``session`` if it is still the one stored under its id."""
+        with self._lock:
+            if self._sessions.get(session.id) is session:
+                del self._sessions[session.id]
+
+    def reset(self, params: ResetParams, session_id: str = "") -> pb.ResetResponse:
+        """Reset session ``session_id`` in place, or a new one when it is empty.
+
+        A failed Reset leaves an existing session as it was and creates no new one.
+        """
+        fresh = not session_id
+        session = self.create() if fresh else self.get(session_id)
+        response = pb.ResetResponse()
+        try:
+            session.reset(params, response)
+        except BaseException:
+            if fresh:
+                self.discard(session)
+            raise
+        finally:
+            self.touch(session)
+        return response
+
+    def step(self, session_id: str, actions: pb.ActionBatch, target: pb.StepBatch) -> None:
+        """Step session ``session_id`` (see `Session.step`)."""
+        session = self.get(session_id)
+        try:
+            session.step(actions, target)
+        finally:
+            self.touch(session)
+
+    def sweep(self) -> int:
+        """Drop every expired session that is not in use; returns how many were dropped."""
+        with self._lock:
+            return self._sweep_locked()
+
+    def start_reaper(self, interval: float | None = None) -> None:
+        """Sweep in a daemon thread every ``interval`` s (default: a quarter of the timeout)."""
+        if self._reaper is not None:
+            return
+        period = interval or min(max(self.idle_timeout / 4, 0.05), 30.0)
+        self._stop.clear()
+
+        def run() -> None:
+            while not self._stop.wait(period):
+                dropped = self.sweep()
+                if dropped:
+                    log.info("dropped %d idle session(s)", dropped)
+
+        self._reaper = threading.Thread(target=run, name="swarmnav-session-reaper", daemon=True)
+        self._reaper.start()
+
+    def stop_reaper(self) -> None:
+        self._stop.set()
+        if self._reaper is not None:
+            self._reaper.join()
+            self._reaper = None
+
+    def _expired(self, session: Session, now: float) -> bool:
+        return now - session.last_used > self.idle_timeout
+
+    def _sweep_locked(self) -> int:
+        now = self._clock()
+        dropped = 0
+        for session_id, session in list(self._sessions.items()):
+            if self._expired(session, now) and session.lock.acquire(blocking=False):
+                try:
+                    del self._sessions[session_id]
+                    dropped += 1
+                finally:
+                    session.lock.release()
+        return dropped
+
+    def _unknown(self, session_id: str) -> str:
+        return (
+            f"session_id: no open session {session_id[:64]!r} (never created, closed, or "
+            f"expired after {self.idle_timeout:g} s idle)"
+        )

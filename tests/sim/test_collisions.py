@@ -1,0 +1,123 @@
+"""Contact detection: hand-made cases, and the compiled kernels against the numpy references."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from swarmnav_server.sim.collisions import (
+    agent_contacts,
+    agent_contacts_reference,
+    static_contacts,
+    static_contacts_reference,
+)
+from swarmnav_server.sim.layout import Layout
+from swarmnav_server.sim.spatial import StaticIndex
+
+R = 1.0
+AGENT = pytest.mark.parametrize(
+    "contacts", [agent_contacts, agent_contacts_reference], ids=["numba", "numpy"]
+)
+STATIC = pytest.mark.parametrize(
+    "contacts", [static_contacts, static_contacts_reference], ids=["numba", "numpy"]
+)
+THIN_WALL = np.array([[0.0, -10.0, 0.0, 10.0]])  # zero thickness, at x = 0
+
+
+def index(*worlds: np.ndarray, half: float = 100.0, cell: float = 21.0) -> StaticIndex:
+    return StaticIndex.build(list(worlds), np.full(len(worlds), half), cell)
+
+
+@AGENT
+def test_agents_closer_than_the_collision_distance(contacts):
+    positions = np.array([[[0.0, 0.0], [1.9, 0.0], [10.0, 0.0], [12.0, 0.0]]])
+    assert contacts(positions, 2.0).tolist() == [[True, True, False, False]]
+
+
+@AGENT
+def test_agents_of_other_worlds_never_touch(contacts):
+    positions = np.array([[[0.0, 0.0], [50.0, 0.0]], [[0.5, 0.0], [-50.0, 0.0]]])
+    assert not contacts(positions, 2.0).any()
+
+
+@AGENT
+def test_agents_on_the_same_spot_touch(contacts):
+    positions = np.array([[[3.0, 4.0], [3.0, 4.0]]])
+    assert contacts(positions, 2.0).all()
+
+
+@STATIC
+def test_fast_agent_cannot_tunnel_through_a_thin_wall(contacts):
+    previous, positions = np.array([[[-3.0, 0.0]]]), np.array([[[3.0, 0.0]]])
+    assert contacts(previous, positions, index(THIN_WALL), R).tolist() == [[True]]
+    assert contacts(positions, positions, index(THIN_WALL), R).tolist() == [[False]]
+
+
+@STATIC
+def test_contact_means_closer_than_the_radius(contacts):
+    previous = np.array([[[5.0, -3.0], [0.999, 50.0], [1.0, 50.0]]])
+    positions = np.array([[[5.0, 3.0], [0.999, 51.0], [1.0, 51.0]]])
+    static = index(np.array([[0.0, -10.0, 0.0, 60.0]]))
+    assert contacts(previous, positions, static, R).tolist() == [[False, True, False]]
+
+
+@STATIC
+def test_border_and_obstacle_edges_are_static(contacts):
+    square = np.array([[10.0, 10.0], [20.0, 10.0], [20.0, 20.0], [10.0, 20.0]])
+    static = index(Layout(100.0, (square,)).segments())
+    previous = np.array([[[99.5, 0.0], [0.0, 0.0], [15.0, 8.0], [15.0, 15.0]]])
+    assert contacts(previous, previous, static, R).tolist() == [[True, False, False, False]]
+    positions = previous + [[[0.0, 0.0], [0.0, 0.0], [0.0, 2.5], [0.0, 0.0]]]
+    assert contacts(previous, positions, static, R).tolist() == [[True, False, True, False]]
+
+
+def test_bad_inputs_are_refused():
+    positions = np.zeros((1, 2, 2))
+    with pytest.raises(ValueError, match="positions"):
+        agent_contacts(np.zeros((2, 2)), 2.0)
+    with pytest.raises(ValueError, match="previous"):
+        static_contacts(positions[:, :1], positions, index(THIN_WALL), R)
+    with pytest.raises(ValueError, match="static"):
+        static_contacts(positions, positions, index(THIN_WALL, THIN_WALL), R)
+
+
+def dense(shape, elements):
+    """float64 arrays with every element drawn (hypothesis otherwise repeats one fill value)."""
+    return arrays(np.float64, shape, elements=elements, fill=st.nothing())
+
+
+@st.composite
+def motions(draw):
+    """Random worlds with random rectangles; agents anywhere, steps short and long."""
+    n_worlds, n_agents = draw(st.integers(1, 3)), draw(st.integers(1, 60))
+    half = draw(st.sampled_from([15.0, 40.0]))
+    coord = st.floats(-1.2 * half, 1.2 * half, allow_nan=False)
+    previous = draw(dense((n_worlds, n_agents, 2), coord))
+    step = draw(st.sampled_from([0.0, 1.0, 30.0]))  # 30 outreaches a cell: whole-world scans
+    moves = draw(dense((n_worlds, n_agents, 2), st.floats(-1, 1)))
+    segments = []
+    for _ in range(n_worlds):
+        rects = draw(st.lists(st.tuples(coord, coord, st.floats(0, 12), st.floats(0, 12)), max_size=5))
+        obstacles = tuple(np.array([[x, y], [x + w, y], [x + w, y + h], [x, y + h]]) for x, y, w, h in rects)
+        segments.append(Layout(half, obstacles).segments())
+    cell = draw(st.sampled_from([2.0, 21.0, 60.0]))
+    radius = draw(st.sampled_from([0.5, 1.0, 3.0]))
+    static = StaticIndex.build(segments, np.full(n_worlds, half), cell)
+    return previous, previous + step * moves, static, radius
+
+
+@settings(max_examples=150, deadline=None)
+@given(motions())
+def test_compiled_static_contacts_match_reference(motion):
+    np.testing.assert_array_equal(static_contacts(*motion), static_contacts_reference(*motion))
+
+
+@settings(max_examples=150, deadline=None)
+@given(motions(), st.sampled_from([0.5, 2.0, 7.0]))
+def test_compiled_agent_contacts_match_reference(motion, distance):
+    positions = motion[1]
+    np.testing.assert_array_equal(
+        agent_contacts(positions, distance), agent_contacts_reference(positions, distance)
+    )

@@ -1,0 +1,171 @@
+"""World semantics: outcomes, re-initialisation, rewards, determinism, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from swarmnav_server.sim.config import WorldConfig
+from swarmnav_server.sim.kinematics import FORWARD, NAVIGATE, STAY
+from swarmnav_server.sim.metrics import Outcome, extra_distance
+from swarmnav_server.sim.observation import observation_size
+from swarmnav_server.sim.scenario import builtin_scenarios
+from swarmnav_server.sim.world import World
+
+REWARDS = WorldConfig().rewards
+
+
+@pytest.fixture(scope="module")
+def basic():
+    return builtin_scenarios()["basic"]
+
+
+def make(basic, agents, **config):
+    world = World(basic, WorldConfig.from_dict(config), agent_count=agents, seed=7)
+    return world, world.reset()
+
+
+def test_reset_gives_every_agent_a_decision(basic):
+    world, batch = make(basic, 12)
+    assert batch.decision_agents.tolist() == list(range(12))
+    assert batch.observations.shape == (12, observation_size(world.config))
+    assert batch.observations.dtype == np.float32
+    assert batch.action_mask.shape == (12, 6) and batch.action_mask.all()
+    assert len(batch.terminal_agents) == 0
+    assert np.isfinite(batch.observations).all()
+
+
+def test_navigate_reaches_the_goal_and_is_reinitialised(basic):
+    world, _ = make(basic, 1)
+    world.place(0, (0.0, 0.0), (30.0, 0.0))
+    steps = 0
+    while steps < 40:
+        batch = world.step(np.array([NAVIGATE]))
+        steps += 1
+        if len(batch.terminal_agents):
+            break
+    assert batch.outcomes.tolist() == [Outcome.ARRIVED]
+    assert steps == 29  # after 29 steps of v0 = 1 the centre is 1 from the goal
+    trial = batch.trials[0]
+    assert trial["steps"] == 29
+    assert trial["travelled"] == pytest.approx(29.0)
+    assert trial["shortest_length"] == pytest.approx(29.0)  # to the arrival circle
+    assert extra_distance(batch.trials)[0] == pytest.approx(0.0, abs=1e-9)
+    assert batch.terminal_rewards[0] == pytest.approx(REWARDS.step + REWARDS.navigation + REWARDS.arrival)
+    assert not batch.interrupted[0]
+    # re-initialised at once: in both lists, a fresh trial with zero reward
+    assert 0 in batch.decision_agents and batch.rewards[0] == 0.0
+    assert not np.allclose(world.goals[0], (30.0, 0.0))
+    assert world.trial_steps[0] == 0
+
+
+def test_two_agents_meeting_head_on_both_collide(basic):
+    world, _ = make(basic, 2)
+    world.place(0, (0.0, 0.0), (50.0, 0.0))
+    world.place(1, (3.0, 0.0), (-50.0, 0.0))
+    batch = world.step(np.array([NAVIGATE, NAVIGATE]))
+    assert sorted(batch.terminal_agents.tolist()) == [0, 1]
+    assert batch.outcomes.tolist() == [Outcome.COLLIDED_AGENT] * 2
+    expected = REWARDS.step + REWARDS.navigation + REWARDS.collision
+    np.testing.assert_allclose(batch.terminal_rewards, expected, rtol=1e-6)
+    # the final observation shows the other agent right ahead, 1 - r = 0 away
+    ray_distance = batch.terminal_observations[0, : world.config.ray_count]
+    ray_type = batch.terminal_observations[0, world.config.ray_count : 2 * world.config.ray_count]
+    assert ray_distance[0] == pytest.approx(0.0, abs=1e-6) and ray_type[0] == 1.0
+
+
+def test_touching_the_border_is_a_static_collision(basic):
+    world, _ = make(basic, 1)
+    world.place(0, (98.5, 0.0), (0.0, 50.0), heading=0.0)
+    batch = world.step(np.array([FORWARD]))
+    assert batch.outcomes.tolist() == [Outcome.COLLIDED_STATIC]
+
+
+def test_timeout_is_interrupted(basic):
+    world, _ = make(basic, 1, max_trial_steps=3)
+    world.place(0, (0.0, 0.0), (30.0, 0.0))
+    for _ in range(2):
+        assert len(world.step(np.array([STAY])).terminal_agents) == 0
+    batch = world.step(np.array([STAY]))
+    assert batch.outcomes.tolist() == [Outcome.TIMEOUT]
+    assert batch.interrupted.tolist() == [True]
+    assert batch.trials[0]["steps"] == 3
+    assert batch.terminal_rewards[0] == pytest.approx(REWARDS.step)
+
+
+def test_reward_terms_are_configurable(basic):
+    world, _ = make(basic, 2, rewards={"navigation": 0.5, "step": -0.25, "arrival": 1, "collision": -1})
+    world.place(0, (0.0, 0.0), (50.0, 0.0))
+    world.place(1, (0.0, 20.0), (50.0, 20.0))
+    batch = world.step(np.array([NAVIGATE, STAY]))
+    np.testing.assert_allclose(batch.rewards, [0.25, -0.25])
+
+
+def test_pure_rl_masks_a0(basic):
+    world, batch = make(basic, 3, mask_a0=True)
+    assert not batch.action_mask[:, NAVIGATE].any() and batch.action_mask[:, 1:].all()
+    with pytest.raises(ValueError, match=r"actions\[1\]: action 0"):
+        world.step(np.array([1, 0, 1]))
+
+
+@pytest.mark.parametrize(
+    ("actions", "message"),
+    [
+        (np.zeros(3, dtype=np.int64), r"actions: expected shape \(4,\)"),
+        (np.zeros(4, dtype=np.float32), "integer dtype"),
+        (np.array([0, 6, 0, 0]), r"actions\[1\]: 6 is not in \[0, 6\)"),
+        (np.array([0, 0, -1, 0]), r"actions\[2\]"),
+    ],
+)
+def test_bad_actions_are_refused_and_change_nothing(basic, actions, message):
+    world, _ = make(basic, 4)
+    twin, _ = make(basic, 4)
+    with pytest.raises(ValueError, match=message):
+        world.step(actions)
+    good = np.array([0, 1, 2, 3])
+    np.testing.assert_array_equal(world.step(good).observations, twin.step(good).observations)
+
+
+def test_same_seed_and_actions_give_bit_identical_observations():
+    scenario = builtin_scenarios()["random_obstacle"]
+    runs = []
+    for _ in range(2):
+        world = World(scenario, WorldConfig(), agent_count=30, world_count=2, seed=11)
+        rng = np.random.default_rng(3)
+        frames = [world.reset().observations]
+        for _ in range(150):
+            frames.append(world.step(rng.integers(0, 6, 60)).observations)
+        runs.append(np.stack(frames))
+    assert runs[0].tobytes() == runs[1].tobytes()
+    other = World(scenario, WorldConfig(), agent_count=30, world_count=2, seed=12).reset()
+    assert other.observations.tobytes() != runs[0][0].tobytes()
+
+
+def test_worlds_are_independent(basic):
+    world = World(basic, WorldConfig(), agent_count=2, world_count=2, seed=0)
+    world.reset()
+    for w in range(2):
+        world.place(2 * w, (0.0, 0.0), (50.0, 0.0))
+        world.place(2 * w + 1, (0.0, 30.0), (50.0, 30.0))
+    # world 1's agent 2 sits where world 0's agent 0 is: no cross-world contact
+    batch = world.step(np.zeros(4, dtype=np.int64))
+    assert len(batch.terminal_agents) == 0
+
+
+def test_navigate_policy_mostly_arrives_in_the_basic_scenario(basic):
+    world, batch = make(basic, 20)
+    outcomes = []
+    for _ in range(600):
+        batch = world.step(np.zeros(20, dtype=np.int64))
+        outcomes += batch.outcomes.tolist()
+    assert len(outcomes) > 40
+    assert outcomes.count(Outcome.ARRIVED) / len(outcomes) > 0.7
+    assert Outcome.COLLIDED_STATIC not in outcomes  # a0 never leaves the navmesh
+
+
+def test_heading_faces_the_goal_at_start(basic):
+    world, _ = make(basic, 5)
+    delta = world.goals - world.positions.reshape(-1, 2)
+    np.testing.assert_allclose(
+        np.cos(world.headings.reshape(-1) - np.arctan2(delta[:, 1], delta[:, 0])), 1.0, atol=1e-9
+    )
+    assert np.isfinite(world.shortest).all() and (world.shortest > 0).all()
