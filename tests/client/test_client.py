@@ -233,29 +233,50 @@ def _free_port() -> int:
         return probe.getsockname()[1]
 
 
-def test_retries_until_the_server_is_up(make_server):
+def test_retries_until_the_server_is_up(start_server_process):
     port = _free_port()
-    starter = threading.Timer(1.0, make_server, kwargs={"port": port})
+    results: list[object] = []
+
+    def connect() -> None:
+        try:
+            with Client(f"127.0.0.1:{port}", retries=10, backoff=0.25, timeout=10.0) as env:
+                results.append(env.spec.protocol_version)
+        except Exception as error:  # reported by the assertion below
+            results.append(error)
+
     started = time.monotonic()
-    starter.start()
-    try:
-        with Client(f"127.0.0.1:{port}", retries=8, backoff=0.25, timeout=10.0) as env:
-            assert env.spec.protocol_version >= 1
-            env.reset(agent_count=4, seed=0)
-    finally:
-        starter.join()
-    assert 1.0 <= time.monotonic() - started < 30.0
+    client = threading.Thread(target=connect)
+    client.start()
+    time.sleep(0.5)  # the client's first attempts find nothing listening
+    server = start_server_process("--port", str(port))
+    client.join(timeout=60)
+    assert server.port == port
+    assert results and isinstance(results[0], int), results
+    assert time.monotonic() - started < 60
 
 
 def test_gives_up_after_its_retries():
     started = time.monotonic()
     with Client(f"127.0.0.1:{_free_port()}", retries=2, backoff=0.05) as env:
         with pytest.raises(UnavailableError) as caught:
-            env.spec
+            env.list_scenarios()
     assert caught.value.details and time.monotonic() - started < 10.0
 
 
-def test_deadline_exceeded(server_address: str):
-    with Client(server_address, timeout=1e-6, retries=0) as env:
+def test_deadline_exceeded(make_server):
+    server = make_server()  # its own server: the abandoned session stays there
+    with Client(server.address, timeout=0.005, retries=0) as env:
         with pytest.raises(DeadlineExceededError):
-            env.reset(agent_count=4)
+            env.reset(agent_count=1000, world_count=4)  # takes ~0.1 s to build
+
+
+def test_streamed_step_deadline(make_server):
+    server = make_server()
+    with Client(server.address, streaming=True, timeout=30.0) as env:
+        env.reset(agent_count=1000, world_count=4, seed=0)
+        env.timeout = 1e-4  # far less than a step of 4000 agents takes
+        with pytest.raises(DeadlineExceededError):
+            env.step()
+        env.timeout = 30.0  # a new stream; the session is still there
+        env.step()
+        assert env.step_index >= 1

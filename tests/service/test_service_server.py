@@ -6,6 +6,8 @@ from __future__ import annotations
 import dataclasses
 import queue
 import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -21,6 +23,7 @@ from grpc_reflection.v1alpha.proto_reflection_descriptor_database import (
 from swarmnav.tensors import from_tensor, to_tensor
 from swarmnav.v1 import simulator_pb2 as pb
 from swarmnav.v1 import simulator_pb2_grpc
+from swarmnav_server.cli import server as cli
 from swarmnav_server.sim.scenario import Scenario, builtin_scenarios
 
 pytestmark = pytest.mark.timeout(180)
@@ -129,14 +132,21 @@ def test_graceful_stop_flips_health_then_ends_streams(make_server):
 
 
 def test_the_command_prints_its_port_serves_and_exits_on_sigint(start_server_process):
-    proc = start_server_process("--max-sessions", "3")
+    proc = start_server_process(
+        "--max-sessions", "3", "--max-agents-per-session", "500", "--max-worlds-per-session", "4",
+        "--max-message-bytes", "2000000", "--session-idle-timeout-seconds", "30",
+        "--worker-threads", "8", "--shutdown-grace-seconds", "2",
+    )  # fmt: skip
     host, port = proc.address.rsplit(":", 1)
     assert host == "127.0.0.1" and int(port) > 0
     with grpc.insecure_channel(proc.address) as channel:
         spec = simulator_pb2_grpc.SimulatorServiceStub(channel).GetSpec(
             pb.GetSpecRequest(), timeout=DEADLINE_S
         )
-        assert spec.limits.max_sessions == 3
+        assert spec.limits == pb.Limits(
+            max_sessions=3, max_agents_per_session=500, max_worlds_per_session=4,
+            max_message_bytes=2_000_000, session_idle_timeout_seconds=30.0,
+        )  # fmt: skip
         health = health_pb2_grpc.HealthStub(channel)
         assert health.Check(health_pb2.HealthCheckRequest(), timeout=DEADLINE_S).status == SERVING
     proc.process.send_signal(signal.SIGINT)
@@ -164,6 +174,7 @@ def test_sigterm_during_a_stream_finishes_the_step_in_flight(start_server_proces
             outbox.put(stream_request(session, 8000))
             received.append(next(responses))
     assert caught.value.code() == grpc.StatusCode.UNAVAILABLE, caught.value.details()
+    assert len(received) <= 5  # new steps are refused once the signal is handled
     assert [r.batch.step_index for r in received] == list(range(2, 2 + len(received)))
     for response in received:
         assert from_tensor(response.batch.decision_steps.observations).shape == (8000, 96)
@@ -172,3 +183,15 @@ def test_sigterm_during_a_stream_finishes_the_step_in_flight(start_server_proces
     assert "shutting down" in proc.logs()
     outbox.put(None)
     channel.close()
+
+
+def test_the_command_refuses_a_bad_option_and_a_busy_port(server):
+    with pytest.raises(SystemExit) as caught:
+        cli.main(["--port", "70000"])
+    assert caught.value.code == 2
+    busy = subprocess.run(
+        [sys.executable, "-m", "swarmnav_server.cli.server", "--port", str(server.port)],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert busy.returncode == 1 and busy.stdout == ""
+    assert str(server.port) in busy.stderr

@@ -49,15 +49,23 @@ def test_concurrent_sessions_are_isolated(stub):
 
 
 def test_concurrent_steps_of_one_session_are_serialised(stub):
-    session = stub.Reset(pb.ResetRequest(**SMALL), timeout=DEADLINE_S).session_id
-    request = step_request(session, np.zeros(6))
+    """Steps racing on one session run one at a time: as if they had come in a row."""
+    params = {"scenario_name": "basic", "agent_count": 400, "world_count": 2, "seed": 9}
+    raced = stub.Reset(pb.ResetRequest(**params), timeout=DEADLINE_S).session_id
+    in_a_row = stub.Reset(pb.ResetRequest(**params), timeout=DEADLINE_S).session_id
+    request = step_request(raced, np.zeros(800))
 
     def steps(_: int) -> list[int]:
-        return [stub.Step(request, timeout=DEADLINE_S).batch.step_index for _ in range(25)]
+        return [stub.Step(request, timeout=DEADLINE_S).batch.step_index for _ in range(8)]
 
     with ThreadPoolExecutor(max_workers=4) as pool:
         indices = sorted(i for chunk in pool.map(steps, range(4)) for i in chunk)
-    assert indices == list(range(1, 101))
+    assert indices == list(range(1, 33))
+    for _ in range(32):
+        stub.Step(step_request(in_a_row, np.zeros(800)), timeout=DEADLINE_S)
+    after_race = stub.Step(request, timeout=DEADLINE_S)
+    after_row = stub.Step(step_request(in_a_row, np.zeros(800)), timeout=DEADLINE_S)
+    assert after_race.SerializeToString() == after_row.SerializeToString()
 
 
 def test_idle_sessions_expire(make_server):

@@ -67,6 +67,40 @@ def visibility_length(free: shapely.Geometry, s: np.ndarray, g: np.ndarray) -> f
     return math.inf
 
 
+def paper_corridor(mesh: NavMesh, s: np.ndarray, g: np.ndarray) -> list[int]:
+    """Reference A* over triangles with the paper's cost (paper §3.3.3), in plain Python."""
+    tri = mesh.triangles
+    sides: dict[frozenset, list[tuple[int, int]]] = {}
+    for t in range(len(tri)):
+        for k in range(3):
+            sides.setdefault(frozenset((tuple(tri[t, k]), tuple(tri[t, (k + 1) % 3]))), []).append((t, k))
+    across = {a: b[0] for pair in sides.values() if len(pair) == 2 for a, b in (pair, pair[::-1])}
+    t0, t1 = mesh.locate(np.array([s, g])).tolist()
+    cost, entry, parent, closed = {t0: 0.0}, {t0: s}, {t0: -1}, set()
+    heap = [(0.0, t0)]
+    while heap[0][1] != t1:
+        u = heapq.heappop(heap)[1]
+        if u in closed:
+            continue
+        closed.add(u)
+        for k in range(3):
+            v = across.get((u, k), -1)
+            if v < 0 or v in closed:
+                continue
+            mid = (tri[u, k] + tri[u, (k + 1) % 3]) / 2  # the out-edge of u, in-edge of v
+            g_v = cost[u] + math.dist(entry[u], mid)  # u's cost: in-edge midpoint to out-edge's
+            h_v = math.dist(tri[v].mean(axis=0), g)  # barycentre to the target
+            if v == t1:  # the goal stands in for the goal triangle's out-edge midpoint
+                g_v, h_v = g_v + math.dist(mid, g), 0.0
+            if g_v < cost.get(v, math.inf):
+                cost[v], entry[v], parent[v] = g_v, mid, u
+                heapq.heappush(heap, (g_v + h_v, v))
+    corridor = [t1]
+    while parent[corridor[-1]] >= 0:
+        corridor.append(parent[corridor[-1]])
+    return corridor[::-1]
+
+
 def free_points(mesh: NavMesh, raw: list[tuple[float, float]]) -> np.ndarray:
     pts = np.array(raw, dtype=np.float64).reshape(-1, 2)
     return pts[mesh.locate(pts) >= 0]
@@ -272,10 +306,11 @@ def test_without_holes_the_path_is_the_true_shortest_path(walls, raw) -> None:
         assert mesh.path_length(s, g) == pytest.approx(best, rel=1e-9, abs=1e-9)
 
 
-def test_paper_cost_corridors_are_close_to_optimal_on_random_rectangle_maps() -> None:
-    """With holes the midpoint cost can lead round the wrong side of an obstacle; on random
-    rectangle maps that is rare and bounded (measured on these maps: mean excess 1.3 %,
-    91 % of paths within 1 % of the optimum, worst 47 %)."""
+def test_paths_follow_the_paper_cost_corridor_on_random_rectangle_maps() -> None:
+    """The path is the shortest one through the corridor the paper's A* picks. With holes
+    that cost can lead round the wrong side of an obstacle; on random rectangle maps that
+    is rare and bounded (measured here: mean excess 1.3 %, 91 % of paths within 1 % of
+    the optimum, worst 47 %)."""
     rng = np.random.default_rng(1)
     excess = []
     for _ in range(60):
@@ -287,8 +322,12 @@ def test_paper_cost_corridors_are_close_to_optimal_on_random_rectangle_maps() ->
         pts = free_points(mesh, rng.uniform(-H, H, (400, 2)).tolist())
         for s, g in zip(pts[0:10:2], pts[1:10:2], strict=True):
             best = visibility_length(mesh.free_space, s, g)
-            if best < math.inf:
-                excess.append(mesh.path_length(s, g) / best - 1)
+            if best == math.inf:
+                continue
+            length = mesh.path_length(s, g)
+            sleeve = shapely.union_all(shapely.polygons(mesh.triangles[paper_corridor(mesh, s, g)]))
+            assert length == pytest.approx(visibility_length(sleeve, s, g), rel=1e-9)
+            excess.append(length / best - 1)
     excess = np.array(excess)
     assert len(excess) > 250
     assert excess.min() >= -1e-9

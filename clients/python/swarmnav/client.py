@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import functools
 import queue
 import threading
 import time
@@ -229,7 +230,9 @@ class Client:
         """Start a step with ``actions`` (or those set, or the defaults); do not wait.
 
         Agents without an action set take their first allowed one: a0 (navigate)
-        unless the session masks it. Call :meth:`recv` for the result.
+        unless the session masks it. Call :meth:`recv` for the result. When streaming,
+        the request is on its way as this returns, so the caller can compute while the
+        server steps; a unary Step is made by :meth:`recv`.
         """
         if actions is not None:
             self.set_actions(actions)
@@ -241,9 +244,8 @@ class Client:
             if self._stream is None:
                 self._stream = _StepStream(self._stub, self.timeout)
             self._in_flight = self._stream.send(request)
-        else:
-            future = self._stub.Step.future(request, timeout=self.timeout)
-            self._in_flight = future.result
+        else:  # sent by recv: a blocking call costs far less in grpcio than a future
+            self._in_flight = functools.partial(self._stub.Step, request, timeout=self.timeout)
 
     def recv(self) -> tuple[DecisionSteps, TerminalSteps]:
         """Wait for the step :meth:`send` started; returns :meth:`get_steps`."""

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import enum
 import numbers
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -322,23 +322,19 @@ def terminal_steps_from_proto(message: pb.TerminalSteps) -> TerminalSteps:
         agent_id=from_tensor(message.agent_ids, "terminal_steps.agent_ids"),
         obs=from_tensor(message.observations, "terminal_steps.observations"),
         reward=from_tensor(message.rewards, "terminal_steps.rewards"),
-        outcome=np.array(message.outcomes, dtype=np.int8),
-        interrupted=np.array(message.interrupted, dtype=bool),
+        outcome=np.fromiter(message.outcomes, np.int8, len(message.outcomes)),
+        interrupted=np.fromiter(message.interrupted, bool, len(message.interrupted)),
     )
 
 
-def trials_from_proto(records: Any) -> np.ndarray:
+def trials_from_proto(records: Sequence[pb.TrialRecord]) -> np.ndarray:
     """TRIAL_DTYPE [k] from repeated ``TrialRecord`` (k is the few agents that ended)."""
-    trials = np.zeros(len(records), dtype=TRIAL_DTYPE)
-    for row, record in zip(trials, records, strict=True):
-        row["agent_id"] = record.agent_id
-        row["start"] = (record.start.x, record.start.y)
-        row["goal"] = (record.goal.x, record.goal.y)
-        row["shortest_length"] = record.shortest_length
-        row["travelled_distance"] = record.travelled_distance
-        row["step_count"] = record.step_count
-        row["outcome"] = record.outcome
-    return trials
+    rows = [
+        (r.agent_id, (r.start.x, r.start.y), (r.goal.x, r.goal.y), r.shortest_length,
+         r.travelled_distance, r.step_count, r.outcome)
+        for r in records
+    ]  # fmt: skip
+    return np.array(rows, dtype=TRIAL_DTYPE) if rows else np.zeros(0, dtype=TRIAL_DTYPE)
 
 
 def batch_from_proto(message: pb.StepBatch) -> StepBatch:

@@ -43,30 +43,25 @@ def _port(text: str) -> int:
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="swarmnav-server", description=__doc__.splitlines()[0])
     p.add_argument("--host", default=DEFAULTS.host, help="address to bind (default %(default)s)")
-    p.add_argument("--port", type=_port, default=DEFAULTS.port, help="0 = any free port")
-    p.add_argument("--max-sessions", type=_positive_int, default=DEFAULTS.max_sessions)
-    p.add_argument(
-        "--max-agents", type=_positive_int, default=DEFAULTS.max_agents_per_session,
-        help="agents per session, world_count x agent_count (default %(default)s)",
-    )  # fmt: skip
-    p.add_argument(
-        "--max-worlds", type=_positive_int, default=DEFAULTS.max_worlds_per_session,
-        help="worlds per session (default %(default)s)",
-    )  # fmt: skip
-    p.add_argument(
-        "--max-message-bytes", type=_positive_int, default=DEFAULTS.max_message_bytes,
-        help="largest request or response (default %(default)s)",
-    )  # fmt: skip
-    p.add_argument(
-        "--idle-timeout", type=_positive_float, default=DEFAULTS.session_idle_timeout_seconds,
-        help="seconds after which an unused session is closed (default %(default)s)",
-    )  # fmt: skip
-    p.add_argument("--workers", type=_positive_int, default=DEFAULTS.worker_threads,
-                   help="rpc worker threads; each open stream holds one (default %(default)s)")
-    p.add_argument(
-        "--shutdown-grace", type=_positive_float, default=DEFAULTS.shutdown_grace_seconds,
-        help="seconds open calls get to finish on shutdown (default %(default)s)",
-    )  # fmt: skip
+    p.add_argument("--port", type=_port, default=DEFAULTS.port, help="0 = any free port, printed")
+    p.add_argument("--max-sessions", type=_positive_int, default=DEFAULTS.max_sessions,
+                   help="sessions open at once (default %(default)s)")
+    p.add_argument("--max-agents-per-session", type=_positive_int,
+                   default=DEFAULTS.max_agents_per_session,
+                   help="world_count x agent_count of one session (default %(default)s)")
+    p.add_argument("--max-worlds-per-session", type=_positive_int,
+                   default=DEFAULTS.max_worlds_per_session,
+                   help="worlds of one session (default %(default)s)")
+    p.add_argument("--max-message-bytes", type=_positive_int, default=DEFAULTS.max_message_bytes,
+                   help="largest request or response (default %(default)s)")
+    p.add_argument("--session-idle-timeout-seconds", type=_positive_float,
+                   default=DEFAULTS.session_idle_timeout_seconds,
+                   help="an unused session is closed after this long (default %(default)s)")
+    p.add_argument("--worker-threads", type=_positive_int, default=DEFAULTS.worker_threads,
+                   help="rpc threads; each open stream holds one (default %(default)s)")
+    p.add_argument("--shutdown-grace-seconds", type=_positive_float,
+                   default=DEFAULTS.shutdown_grace_seconds,
+                   help="on SIGTERM/SIGINT, how long open calls may finish (default %(default)s)")
     return p
 
 
@@ -75,12 +70,12 @@ def options_from(args: argparse.Namespace) -> ServerOptions:
         host=args.host,
         port=args.port,
         max_sessions=args.max_sessions,
-        max_agents_per_session=args.max_agents,
-        max_worlds_per_session=args.max_worlds,
+        max_agents_per_session=args.max_agents_per_session,
+        max_worlds_per_session=args.max_worlds_per_session,
         max_message_bytes=args.max_message_bytes,
-        session_idle_timeout_seconds=args.idle_timeout,
-        worker_threads=args.workers,
-        shutdown_grace_seconds=args.shutdown_grace,
+        session_idle_timeout_seconds=args.session_idle_timeout_seconds,
+        worker_threads=args.worker_threads,
+        shutdown_grace_seconds=args.shutdown_grace_seconds,
     )
 
 

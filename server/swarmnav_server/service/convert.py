@@ -1,9 +1,12 @@
-"""protobuf ⇄ numpy/domain conversion and request validation, as pure functions.
+"""protobuf ⇄ numpy/domain conversion and request validation.
 
+Pure functions, plus two per-session codecs that only cache: `ActionDecoder` (checks
+actions against the last DecisionSteps) and `BatchEncoder` (writes StepBatch messages).
 Everything a request carries is checked here before the simulator sees it; each refusal
 is a `RequestError` with a gRPC status code and a message that starts with the field.
-Tensors are written with one ``tobytes`` per array; constant tensors (agent ids, action
-mask) are encoded once per session by `BatchEncoder` and copied into each response.
+Tensors are written with one ``tobytes`` per array; tensors that do not change between
+steps (agent ids, action mask, an empty TerminalSteps) are encoded once per session and
+copied into each response.
 """
 
 from __future__ import annotations
@@ -187,9 +190,7 @@ def get_spec_response(
     return pb.GetSpecResponse(
         protocol_version=PROTOCOL_VERSION,
         server_version=server_version,
-        default_behavior_spec=behavior_spec(
-            observation_layout(default_config), FLOAT32
-        ),
+        default_behavior_spec=behavior_spec(observation_layout(default_config), FLOAT32),
         scenario_names=sorted(scenario_names),
         limits=limits.to_proto(),
         default_config=world_config_to_proto(default_config),
@@ -317,52 +318,73 @@ def parse_inline_scenario(text: str) -> Scenario:
 # ---------------------------------------------------------------------- actions
 
 
-def decode_actions(batch: pb.ActionBatch, ids: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """The actions of an ActionBatch (field ``actions``) as int64 in the order of ``ids``.
+class ActionDecoder:
+    """Decodes and checks ActionBatches against one DecisionSteps' ids and action mask.
 
     Args:
-        batch: the request's actions, optionally with a permutation of ``ids``.
         ids: int32 (A,), the agent ids of the last DecisionSteps, ascending.
         mask: bool (A, 6), the action mask of the last DecisionSteps.
-
-    Raises:
-        RequestError: INVALID_ARGUMENT naming ``actions.actions`` or ``actions.agent_ids``.
     """
-    count = len(ids)
-    tensor = batch.actions
-    if not batch.HasField("actions"):
-        raise invalid(f"actions.actions: required, {count} actions expected")
-    if tensor.dtype not in ACTION_DTYPES:
-        names = ", ".join(DataType.Name(code) for code in ACTION_DTYPES)
-        got = dtype_name(tensor.dtype)
-        raise invalid(f"actions.actions.dtype: must be one of {names}, got {got}")
-    if tensor.scale or tensor.offset:
-        raise invalid("actions.actions.scale: must be empty for actions")
-    if len(tensor.shape) != 1 or tensor.shape[0] != count:
-        raise invalid(
-            f"actions.actions.shape: expected [{count}] (one action per agent of the last "
-            f"DecisionSteps), got {list(tensor.shape)}"
-        )
-    actions = _decode(tensor, "actions.actions").astype(np.int64)
-    low, high = int(actions.min(initial=0)), int(actions.max(initial=0))
-    if low < 0 or high >= ACTION_COUNT:
-        bad = int(np.flatnonzero((actions < 0) | (actions >= ACTION_COUNT))[0])
-        raise invalid(
-            f"actions.actions[{bad}]: {actions[bad]} is not an action index in [0, {ACTION_COUNT})"
-        )
-    given = _decode(batch.agent_ids, "actions.agent_ids") if batch.HasField("agent_ids") else None
-    if given is not None:
-        actions = _reorder(actions, given, ids, batch.agent_ids)
-    allowed = mask[np.arange(count), actions]
-    if not allowed.all():
-        bad = int(np.flatnonzero(~allowed)[0])
-        position = bad if given is None else int(np.flatnonzero(given == ids[bad])[0])
-        name = ACTION_NAMES[actions[bad]]
-        raise invalid(
-            f"actions.actions[{position}]: action {actions[bad]} ({name}) is masked "
-            f"for agent {ids[bad]}"
-        )
-    return actions
+
+    def __init__(self, ids: np.ndarray, mask: np.ndarray) -> None:
+        self.ids = ids
+        self.mask = mask
+        # The mask is usually one row repeated: then a 6-entry lookup checks every action.
+        uniform = len(mask) == 0 or bool((mask == mask[0]).all())
+        self._row = mask[0] if len(mask) else np.ones(ACTION_COUNT, bool)
+        self._check = None if uniform and self._row.all() else ("row" if uniform else "full")
+
+    def __call__(self, batch: pb.ActionBatch) -> np.ndarray:
+        """The actions of ``batch`` (field ``actions``) as int64 in the order of ``ids``.
+
+        Raises:
+            RequestError: INVALID_ARGUMENT naming ``actions.actions`` or ``actions.agent_ids``.
+        """
+        ids, count = self.ids, len(self.ids)
+        tensor = batch.actions
+        if not batch.HasField("actions"):
+            raise invalid(f"actions.actions: required, {count} actions expected")
+        if tensor.dtype not in ACTION_DTYPES:
+            names = ", ".join(DataType.Name(code) for code in ACTION_DTYPES)
+            got = dtype_name(tensor.dtype)
+            raise invalid(f"actions.actions.dtype: must be one of {names}, got {got}")
+        if tensor.scale or tensor.offset:
+            raise invalid("actions.actions.scale: must be empty for actions")
+        if len(tensor.shape) != 1 or tensor.shape[0] != count:
+            raise invalid(
+                f"actions.actions.shape: expected [{count}] (one action per agent of the last "
+                f"DecisionSteps), got {list(tensor.shape)}"
+            )
+        raw = _decode(tensor, "actions.actions")
+        # Viewed as unsigned, negative values are huge: one comparison checks [0, 6).
+        if (raw.view(raw.dtype.str.replace("i", "u")) >= ACTION_COUNT).any():
+            bad = int(np.flatnonzero((raw < 0) | (raw >= ACTION_COUNT))[0])
+            raise invalid(
+                f"actions.actions[{bad}]: {raw[bad]} is not an action index in [0, {ACTION_COUNT})"
+            )
+        actions = raw.astype(np.int64)
+        given = _decode(batch.agent_ids, "actions.agent_ids") if batch.HasField("agent_ids") else None
+        if given is not None:
+            actions = _reorder(actions, given, ids, batch.agent_ids)
+        if self._check is not None:
+            if self._check == "row":
+                allowed = self._row[actions]
+            else:
+                allowed = self.mask[np.arange(count), actions]
+            if not allowed.all():
+                bad = int(np.flatnonzero(~allowed)[0])
+                position = bad if given is None else int(np.flatnonzero(given == ids[bad])[0])
+                name = ACTION_NAMES[actions[bad]]
+                raise invalid(
+                    f"actions.actions[{position}]: action {actions[bad]} ({name}) is masked "
+                    f"for agent {ids[bad]}"
+                )
+        return actions
+
+
+def decode_actions(batch: pb.ActionBatch, ids: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """`ActionDecoder` ``(ids, mask)`` applied to ``batch`` once."""
+    return ActionDecoder(ids, mask)(batch)
 
 
 def _reorder(
@@ -411,8 +433,9 @@ class BatchEncoder:
     """Writes the simulator's StepBatches into StepBatch messages for one session.
 
     Holds the observation dtype and the per-element [low, high] bounds for uint8
-    quantisation, and caches the encoding of arrays that stay the same object from step
-    to step (the agent ids and the action mask).
+    quantisation, and caches the encoding of what does not change from step to step: the
+    agent ids and the action mask (the World returns the same array objects) and an empty
+    TerminalSteps.
     """
 
     def __init__(self, fields: Sequence[ObservationField], dtype: int, agent_count: int) -> None:
@@ -421,6 +444,7 @@ class BatchEncoder:
         self.low = np.concatenate([np.full(f.size, f.low, np.float32) for f in fields])
         self.high = np.concatenate([np.full(f.size, f.high, np.float32) for f in fields])
         self._constants: dict[str, tuple[np.ndarray, tensor_pb2.Tensor]] = {}
+        self._no_terminal: pb.TerminalSteps | None = None  # an empty TerminalSteps, encoded once
 
     def write(self, batch: StepBatch, step_index: int, target: pb.StepBatch) -> None:
         """Fill the empty message ``target`` with ``batch``."""
@@ -429,16 +453,23 @@ class BatchEncoder:
         self._observations(batch.observations, decision.observations)
         write_tensor(decision.rewards, batch.rewards, FLOAT32)
         self._constant("action_mask", batch.action_mask, BOOL, decision.action_mask)
-        terminal = target.terminal_steps
+        if len(batch.terminal_agents):
+            self._terminal(batch, target.terminal_steps)
+            write_trials(batch.trials, self.agent_count, target)
+        else:
+            if self._no_terminal is None:
+                self._no_terminal = pb.TerminalSteps()
+                self._terminal(batch, self._no_terminal)
+            target.terminal_steps.CopyFrom(self._no_terminal)
+        write_tensor(target.seen_agent_counts, batch.seen_agents, INT32)
+        target.step_index = step_index
+
+    def _terminal(self, batch: StepBatch, terminal: pb.TerminalSteps) -> None:
         write_tensor(terminal.agent_ids, batch.terminal_agents, INT32)
         self._observations(batch.terminal_observations, terminal.observations)
         write_tensor(terminal.rewards, batch.terminal_rewards, FLOAT32)
-        if len(batch.terminal_agents):
-            terminal.outcomes.extend(batch.outcomes.tolist())
-            terminal.interrupted.extend(batch.interrupted.tolist())
-            write_trials(batch.trials, self.agent_count, target)
-        write_tensor(target.seen_agent_counts, batch.seen_agents, INT32)
-        target.step_index = step_index
+        terminal.outcomes.extend(batch.outcomes.tolist())
+        terminal.interrupted.extend(batch.interrupted.tolist())
 
     def _observations(self, observations: np.ndarray, target: tensor_pb2.Tensor) -> None:
         if self.dtype == UINT8:

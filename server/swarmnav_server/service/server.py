@@ -42,7 +42,7 @@ class ServerOptions:
     max_worlds_per_session: int = 64
     max_message_bytes: int = 64 << 20
     session_idle_timeout_seconds: float = 600.0
-    worker_threads: int = 16
+    worker_threads: int = 80  # each open StreamSteps holds one: keep above max_sessions
     shutdown_grace_seconds: float = 5.0
 
     @property
@@ -61,6 +61,10 @@ def server_version() -> str:
         return metadata.version("swarmnav")
     except metadata.PackageNotFoundError:
         return "0+unknown"
+
+
+def host_port(host: str, port: int) -> str:
+    return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
 
 
 def scenario_definitions(scenarios: Mapping[str, Scenario]) -> dict[str, str]:
@@ -122,11 +126,16 @@ class SimulatorServer:
         )
         self.port = 0
         self._stopped = threading.Event()
+        if options.worker_threads <= options.max_sessions:
+            log.warning(
+                "worker_threads %d <= max_sessions %d: once every worker holds an open stream, "
+                "further calls wait", options.worker_threads, options.max_sessions,
+            )  # fmt: skip
 
     @property
     def address(self) -> str:
-        host = self.options.host
-        return f"[{host}]:{self.port}" if ":" in host else f"{host}:{self.port}"
+        """``HOST:PORT`` as bound (``[HOST]:PORT`` for an IPv6 host)."""
+        return host_port(self.options.host, self.port)
 
     def start(self) -> SimulatorServer:
         """Bind (a free port when ``options.port`` is 0), serve, report SERVING.
@@ -134,8 +143,7 @@ class SimulatorServer:
         Raises:
             RuntimeError: the address cannot be bound.
         """
-        host = self.options.host
-        target = f"[{host}]:{self.options.port}" if ":" in host else f"{host}:{self.options.port}"
+        target = host_port(self.options.host, self.options.port)
         self.port = self._grpc.add_insecure_port(target)
         if not self.port:
             raise RuntimeError(f"cannot bind {target}")

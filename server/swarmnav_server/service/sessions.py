@@ -21,7 +21,7 @@ from swarmnav.v1 import simulator_pb2 as pb
 
 from ..sim.spawning import SpawnError
 from ..sim.world import StepBatch, World
-from .convert import BatchEncoder, RequestError, ResetParams, behavior_spec, decode_actions
+from .convert import ActionDecoder, BatchEncoder, RequestError, ResetParams, behavior_spec
 
 log = logging.getLogger(__name__)
 
@@ -35,15 +35,9 @@ class Session:
         self.last_used = clock()
         self._world: World | None = None
         self._encoder: BatchEncoder | None = None
-        self._spec: pb.BehaviorSpec | None = None
-        self._ids = np.zeros(0, dtype=np.int32)
-        self._mask = np.zeros((0, 6), dtype=bool)
+        self._decoder = ActionDecoder(np.zeros(0, np.int32), np.zeros((0, 6), bool))
         self._step_index = 0
         self._broken = ""
-
-    @property
-    def ready(self) -> bool:
-        return self._world is not None
 
     def reset(self, params: ResetParams, response: pb.ResetResponse) -> None:
         """Build a new world from ``params`` and fill ``response``; on failure nothing changes.
@@ -66,7 +60,7 @@ class Session:
             response.session_id = self.id
             response.behavior_spec.CopyFrom(spec)
             encoder.write(batch, 0, response.batch)
-            self._world, self._encoder, self._spec = world, encoder, spec
+            self._world, self._encoder = world, encoder
             self._step_index = 0
             self._broken = ""
             self._remember(batch)
@@ -86,23 +80,32 @@ class Session:
                     grpc.StatusCode.FAILED_PRECONDITION,
                     f"session_id: session {self.id} cannot step: {reason}; call Reset first",
                 )
-            acts = decode_actions(actions, self._ids, self._mask)
+            acts = self._decoder(actions)
             try:
                 batch = world.step(acts)
             except ValueError as exc:  # World.step validates before it mutates anything
                 raise RequestError(grpc.StatusCode.INVALID_ARGUMENT, f"actions.{exc}") from None
             except BaseException as exc:
-                self._world = self._encoder = None
-                self._broken = f"its step {self._step_index + 1} failed ({type(exc).__name__})"
+                self._break(exc)
                 raise
-            self._step_index += 1
-            encoder.write(batch, self._step_index, target)
-            self._remember(batch)
+            try:
+                self._step_index += 1
+                encoder.write(batch, self._step_index, target)
+                self._remember(batch)
+            except BaseException as exc:
+                self._break(exc)
+                raise
+
+    def _break(self, exc: BaseException) -> None:
+        """After a failure inside a step the world's state is unknown: demand a Reset."""
+        self._world = self._encoder = None
+        self._broken = f"its step {self._step_index + 1} failed ({type(exc).__name__}: {exc})"
 
     def _remember(self, batch: StepBatch) -> None:
-        """The ids and mask the next actions must match."""
-        self._ids = batch.decision_agents
-        self._mask = batch.action_mask
+        """The ids and mask the next actions must match (usually the same arrays again)."""
+        decoder = self._decoder
+        if batch.decision_agents is not decoder.ids or batch.action_mask is not decoder.mask:
+            self._decoder = ActionDecoder(batch.decision_agents, batch.action_mask)
 
 
 class SessionStore:
@@ -137,8 +140,8 @@ class SessionStore:
             if len(self._sessions) >= self.max_sessions:
                 raise RequestError(
                     grpc.StatusCode.RESOURCE_EXHAUSTED,
-                    f"session_id: {len(self._sessions)} sessions are open, the limit "
-                    f"(max_sessions); close one or wait for idle ones to expire",
+                    f"session_id: no new session: {len(self._sessions)} of max_sessions "
+                    f"{self.max_sessions} are open; close one or wait for idle ones to expire",
                 )
             session = Session(uuid.uuid4().hex, self._clock)
             self._sessions[session.id] = session
@@ -231,7 +234,8 @@ class SessionStore:
             self._reaper = None
 
     def _expired(self, session: Session, now: float) -> bool:
-        return now - session.last_used > self.idle_timeout
+        """Idle past the timeout and not in use (a long step or reset holds the lock)."""
+        return now - session.last_used > self.idle_timeout and not session.lock.locked()
 
     def _sweep_locked(self) -> int:
         now = self._clock()

@@ -64,10 +64,7 @@ def static_contacts_reference(
 ) -> np.ndarray:
     """`static_contacts` by brute force over every agent and every segment, in plain numpy."""
     _check_motion(previous, positions, static)
-    counts = static.worlds[:, 1] - static.worlds[:, 0]
-    segs = np.full((static.world_count, max(counts.max(initial=0), 1), 4), np.nan)
-    for w, count in enumerate(counts):
-        segs[w, :count] = static.world_segments(w)
+    segs = static.padded_segments()  # NaN rows are never near
     a = previous[:, :, None, :]  # (W, N, 1, 2)
     b = positions[:, :, None, :]
     c, d = segs[:, None, :, 0:2], segs[:, None, :, 2:4]  # (W, 1, S, 2)
@@ -161,7 +158,7 @@ def _static_contacts(
             bx, by = positions[w, i, 0], positions[w, i, 1]
             sweep = math.sqrt((bx - ax) ** 2 + (by - ay) ** 2) + radius
             from_cells, lo, hi = static_range(
-                worlds, origins, cell_start, cell_size, w, bx, by, radius
+                worlds, origins, cell_start, cell_size, w, ax, ay, sweep
             )
             for k in range(lo, hi):
                 s = cell_segments[k] if from_cells else k

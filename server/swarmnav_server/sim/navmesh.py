@@ -85,8 +85,7 @@ class NavMesh:
 
     def locate(self, points: np.ndarray) -> np.ndarray:
         """Triangle index of each ``(k, 2)`` point, ``-1`` outside free space."""
-        pts = _points(points, "points")
-        return _locate_all(pts, self._locator)
+        return _locate_all(_points(points, "points"), self._locator)
 
     def component_of(self, points: np.ndarray) -> np.ndarray:
         """Connected-component label of each ``(k, 2)`` point, ``-1`` outside free space."""
@@ -133,9 +132,7 @@ def _points(points: np.ndarray, name: str) -> np.ndarray:
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 2:
         raise ValueError(f"{name}: expected shape (k, 2), got {pts.shape}")
-    if not np.isfinite(pts).all():
-        raise ValueError(f"{name}: must be finite")
-    return np.ascontiguousarray(pts)
+    return pts
 
 
 def _neighbours(triangles: np.ndarray) -> np.ndarray:
@@ -200,6 +197,8 @@ def _locate(x, y, tri, origin, cell, n, cell_start, cell_triangles):
 
 @njit(cache=True)
 def _locate_all(points, locator):
+    if not np.isfinite(points).all():
+        raise ValueError("points: must be finite")
     out = np.empty(len(points), dtype=np.int64)
     for p in range(len(points)):
         out[p] = _locate(points[p, 0], points[p, 1], *locator)
@@ -385,6 +384,10 @@ def _plan_one(s, g, nbr, comp, boundary, locator, work, out, m):
 
 @njit(cache=True)
 def _plan(starts, goals, nbr, comp, boundary, locator):
+    if not np.isfinite(starts).all():
+        raise ValueError("starts: must be finite")
+    if not np.isfinite(goals).all():
+        raise ValueError("goals: must be finite")
     k, t_count = len(starts), len(locator[0])
     work = (
         np.empty(t_count),  # cost

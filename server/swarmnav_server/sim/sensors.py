@@ -21,7 +21,7 @@ STATIC = -2  # hit code: a static edge
 
 # Angular windows are padded by _ANGLE_PAD radians, far above `_direction`'s 1.2e-5 error.
 _ANGLE_PAD = 1e-3
-_NEAR = 1e-4  # closer than this to a target, its window is not trusted: test every ray
+_NEAR = 1e-4  # closer than this to a segment's end, its window is not trusted: test every ray
 # atan(x) on [0, 1] to 1e-5 (Abramowitz & Stegun 4.4.49)
 _ATAN = (0.9998660, -0.3302995, 0.1801410, -0.0851330, 0.0208351)
 
@@ -111,9 +111,9 @@ def cast_rays_reference(
     t_agent = np.where(c2 <= 0, 0.0, t_agent)
     t_agent[np.arange(flat.size), :, i] = np.inf
 
-    segs = _padded_segments(static)[w]  # (k, S, 4), NaN padding never hits
+    segs = static.padded_segments()[w]  # (k, S, 4); NaN rows never hit
     wx, wy = segs[:, None, :, 0] - px, segs[:, None, :, 1] - py
-    ex, ey = (segs[:, None, :, 2] - segs[:, None, :, 0]), (segs[:, None, :, 3] - segs[:, None, :, 1])
+    ex, ey = segs[:, None, :, 2] - segs[:, None, :, 0], segs[:, None, :, 3] - segs[:, None, :, 1]
     denom = ux * ey - uy * ex
     with np.errstate(all="ignore"):
         t = (wx * ey - wy * ex) / denom
@@ -146,15 +146,6 @@ def _check_batch(positions: np.ndarray, headings: np.ndarray, static: StaticInde
         raise ValueError(
             f"static: indexes {static.world_count} worlds, positions hold {positions.shape[0]}"
         )
-
-
-def _padded_segments(static: StaticIndex) -> np.ndarray:
-    """(W, S_max, 4) segments per world, padded with NaN rows."""
-    counts = static.worlds[:, 1] - static.worlds[:, 0]
-    padded = np.full((static.world_count, max(counts.max(initial=0), 1), 4), np.nan)
-    for w, count in enumerate(counts):
-        padded[w, :count] = static.world_segments(w)
-    return padded
 
 
 @njit(cache=True)
@@ -280,8 +271,6 @@ def _rays_vs_disc(mx, my, ch, sh, radius, other, basis, best, who):
     phi = _direction(ch * mx + sh * my, ch * my - sh * mx)
     half = _direction(math.sqrt(c2), radius)  # asin(r / d): tangent rays
     first, count = _window(phi - half, 2.0 * half, n_rays)
-    if mx * mx + my * my < _NEAR * _NEAR:  # a minute disc right here: test every ray
-        first, count = 0, n_rays
     for step in range(count):
         j = _wrap(first + step, n_rays)
         ux = ch * basis[j, 0] - sh * basis[j, 1]

@@ -55,6 +55,14 @@ class StaticIndex:
         """The (S_w, 4) segments of world ``w``."""
         return self.segments[self.worlds[w, 0] : self.worlds[w, 1]]
 
+    def padded_segments(self) -> np.ndarray:
+        """(W, max S_w, 4) segments of each world, padded with rows of NaN."""
+        counts = self.worlds[:, 1] - self.worlds[:, 0]
+        padded = np.full((self.world_count, max(counts.max(initial=0), 1), 4), np.nan)
+        for w, count in enumerate(counts):
+            padded[w, :count] = self.world_segments(w)
+        return padded
+
     @classmethod
     def build(
         cls, segments_per_world: list[np.ndarray], half_sizes: np.ndarray, cell_size: float
@@ -67,6 +75,8 @@ class StaticIndex:
             cell_size: cell side and reach; pick at least the longest query (e.g. ray_range + r).
         """
         half_sizes = np.asarray(half_sizes, dtype=np.float64).reshape(-1)
+        if not segments_per_world:
+            raise ValueError("segments_per_world: need at least one world")
         if len(segments_per_world) != half_sizes.shape[0]:
             raise ValueError(
                 f"half_sizes: expected {len(segments_per_world)} values, got {half_sizes.shape[0]}"
@@ -115,24 +125,22 @@ def _cells_within_reach(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(cell, segment) pairs, ids local to the world, with distance <= cell_size (+ slack)."""
     reach = cell_size * (1.0 + _SLACK) + _SLACK
-    cells, ids = [], []
-    for k, (x0, y0, x1, y1) in enumerate(segs):
-        lo = np.floor((np.minimum([x0, y0], [x1, y1]) - reach - origin) / cell_size)
-        hi = np.floor((np.maximum([x0, y0], [x1, y1]) + reach - origin) / cell_size)
-        lo, hi = np.clip(lo, 0, n - 1).astype(int), np.clip(hi, 0, n - 1).astype(int)
-        iy, ix = np.mgrid[lo[1] : hi[1] + 1, lo[0] : hi[0] + 1].reshape(2, -1)
-        cells.append(iy * n + ix)
-        ids.append(np.full(ix.shape, k))
-    if not cells:
-        return np.empty(0, np.int64), np.empty(0, np.int64)
-    cells, ids = np.concatenate(cells), np.concatenate(ids)
-    ix, iy = cells % n, cells // n
+    # Candidates: the cells overlapping each segment's bounding box grown by reach.
+    lo = np.floor((np.minimum(segs[:, :2], segs[:, 2:]) - reach - origin) / cell_size)
+    hi = np.floor((np.maximum(segs[:, :2], segs[:, 2:]) + reach - origin) / cell_size)
+    lo, hi = np.clip(lo, 0, n - 1).astype(np.int64), np.clip(hi, 0, n - 1).astype(np.int64)
+    span = hi - lo + 1
+    counts = span[:, 0] * span[:, 1]
+    ids = np.repeat(np.arange(len(segs)), counts)
+    rank = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    ix = lo[ids, 0] + rank % span[ids, 0]
+    iy = lo[ids, 1] + rank // span[ids, 0]
     corner_x, corner_y = origin[0] + ix * cell_size, origin[1] + iy * cell_size
     boxes = shapely.box(corner_x, corner_y, corner_x + cell_size, corner_y + cell_size)
     lines = shapely.linestrings(segs[ids].reshape(-1, 2, 2))
     with np.errstate(all="ignore"):  # minute segments: GEOS may answer NaN, kept as near
         near = ~(shapely.distance(lines, boxes) > reach)
-    return cells[near], ids[near]
+    return (iy * n + ix)[near], ids[near]
 
 
 @njit(cache=True, inline="always")
@@ -146,7 +154,7 @@ def static_range(worlds, origins, cell_start, cell_size, w, x, y, reach):
     fx = math.floor((x - origins[w, 0]) / cell_size)
     fy = math.floor((y - origins[w, 1]) / cell_size)
     if reach <= cell_size and 0 <= fx < nx and 0 <= fy < ny:
-        c = worlds[w, 2] + int(fy) * nx + int(fx)
+        c = worlds[w, 2] + fy * nx + fx
         return True, cell_start[c], cell_start[c + 1]
     return False, worlds[w, 0], worlds[w, 1]
 

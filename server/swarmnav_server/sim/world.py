@@ -78,6 +78,47 @@ class StepBatch:
 
 
 @nb.njit(cache=True)
+def _install_trials(
+    agents: np.ndarray,
+    starts: np.ndarray,
+    goals: np.ndarray,
+    headings: np.ndarray,
+    waypoints: np.ndarray,
+    spans: np.ndarray,
+    lengths: np.ndarray,
+    arrival_radius: float,
+    positions: np.ndarray,
+    agent_headings: np.ndarray,
+    trial_starts: np.ndarray,
+    trial_goals: np.ndarray,
+    shortest: np.ndarray,
+    travelled: np.ndarray,
+    trial_steps: np.ndarray,
+    velocity: np.ndarray,
+    deviated: np.ndarray,
+    paths: np.ndarray,
+    path_count: np.ndarray,
+    path_next: np.ndarray,
+) -> None:
+    """Write fresh trials (start, goal, heading, path, zeroed counters) for ``agents``."""
+    for i in range(agents.shape[0]):
+        a = agents[i]
+        positions[a] = starts[i]
+        trial_starts[a] = starts[i]
+        trial_goals[a] = goals[i]
+        agent_headings[a] = headings[i]
+        shortest[a] = lengths[i] - arrival_radius
+        travelled[a] = 0.0
+        trial_steps[a] = 0
+        velocity[a] = 0.0
+        deviated[a] = False
+        count = spans[i, 1] - spans[i, 0]
+        paths[a, :count] = waypoints[spans[i, 0] : spans[i, 1]]
+        path_count[a] = count
+        path_next[a] = 1
+
+
+@nb.njit(cache=True)
 def _settle(
     positions: np.ndarray,
     goals: np.ndarray,
@@ -290,17 +331,10 @@ class World:
         waypoints, offsets, lengths = navmesh.plan_paths(start[None], target[None])
         if not np.isfinite(lengths[0]):
             raise ValueError(f"goal: {target.tolist()} is not reachable from {start.tolist()}")
-        self._set_path(agent_id, waypoints[offsets[0] : offsets[1]])
-        delta = target - start
-        self._pos[agent_id] = start
-        self._head[agent_id] = np.arctan2(delta[1], delta[0]) if heading is None else heading
-        self.starts[agent_id] = start
-        self.goals[agent_id] = target
-        self.shortest[agent_id] = lengths[0] - self.config.arrival_radius
-        self.travelled[agent_id] = 0.0
-        self.trial_steps[agent_id] = 0
-        self.velocity[agent_id] = 0.0
-        self._deviated[agent_id] = False
+        heading = np.arctan2(*(target - start)[::-1]) if heading is None else heading
+        self._begin_trials(
+            np.array([agent_id]), start[None], target[None], np.array([heading]), waypoints, offsets, lengths
+        )
 
     # ----------------------------------------------------------------- internals
 
@@ -382,28 +416,45 @@ class World:
             starts, goals, headings = spawner.sample(self._rng, pending, occupied)
             waypoints, offsets, lengths = navmesh.plan_paths(starts, goals)
             ok = np.isfinite(lengths) & (lengths >= cfg.min_trip_length)
-            for i in np.flatnonzero(ok):
-                a = world * n + int(pending[i])
-                self._set_path(a, waypoints[offsets[i] : offsets[i + 1]])
-                self._pos[a] = starts[i]
-                self._head[a] = headings[i]
-                self.starts[a] = starts[i]
-                self.goals[a] = goals[i]
-                self.shortest[a] = lengths[i] - cfg.arrival_radius
-            occupied = np.vstack([occupied, starts[ok]])
+            if ok.all():
+                self._begin_trials(world * n + pending, starts, goals, headings, waypoints, offsets, lengths)
+                return
+            keep = np.flatnonzero(ok)
+            if keep.size:
+                self._begin_trials(
+                    world * n + pending[keep], starts[keep], goals[keep], headings[keep], waypoints,
+                    offsets[np.append(keep, keep + 1)].reshape(2, -1).T.copy(), lengths[keep],
+                )  # fmt: skip
+            occupied = np.vstack([occupied, starts[keep]])
             pending = pending[~ok]
-            if pending.size == 0:
-                break
-        else:
-            raise SpawnError(
-                f"{self.scenario.source}: spawn: no reachable goal found for slots "
-                f"{pending.tolist()} after {_MAX_SPAWN_ROUNDS} rounds"
-            )
-        agents = world * n + np.asarray(slots, dtype=np.int64)
-        self.travelled[agents] = 0.0
-        self.trial_steps[agents] = 0
-        self.velocity[agents] = 0.0
-        self._deviated[agents] = False
+        raise SpawnError(
+            f"{self.scenario.source}: spawn: no reachable goal found for slots "
+            f"{pending.tolist()} after {_MAX_SPAWN_ROUNDS} rounds"
+        )
+
+    def _begin_trials(
+        self,
+        agents: np.ndarray,
+        starts: np.ndarray,
+        goals: np.ndarray,
+        headings: np.ndarray,
+        waypoints: np.ndarray,
+        offsets: np.ndarray,
+        lengths: np.ndarray,
+    ) -> None:
+        """Install new trials; ``offsets`` is either (k+1,) CSR or (k, 2) [begin, end) rows."""
+        spans = offsets if offsets.ndim == 2 else np.stack([offsets[:-1], offsets[1:]], axis=1)
+        longest = int((spans[:, 1] - spans[:, 0]).max())
+        if longest > self.waypoints.shape[1]:
+            grown = np.zeros((len(self.waypoints), 2 * longest, 2))
+            grown[:, : self.waypoints.shape[1]] = self.waypoints
+            self.waypoints = grown
+        _install_trials(
+            agents.astype(np.int64), starts, goals, headings, waypoints, spans, lengths,
+            self.config.arrival_radius, self._pos, self._head, self.starts, self.goals, self.shortest,
+            self.travelled, self.trial_steps, self.velocity, self._deviated, self.waypoints,
+            self.waypoint_count, self.waypoint_next,
+        )  # fmt: skip
 
     def _replan(self, agents: np.ndarray) -> None:
         """New paths from where deviated agents stand now (they chose a0 again)."""
