@@ -1,8 +1,8 @@
 """Shared fixtures: real swarmnav servers on free loopback ports, and stubs to call them.
 
-- ``server`` / ``server_address`` / ``channel`` / ``stub``: one in-process server with
-  the default options for the whole test session (create your own sessions; close them
-  or let them expire).
+- ``server`` / ``server_address`` / ``channel`` / ``stub``: one in-process server for
+  the whole test session, default options except room for thousands of sessions (create
+  your own sessions; closing them is optional).
 - ``make_server(**options)``: a fresh in-process server with `ServerOptions` overrides
   (e.g. ``max_sessions=2``), stopped after the test.
 - ``start_server_process(*args)``: the ``swarmnav-server`` command in a subprocess on
@@ -30,12 +30,13 @@ from swarmnav_server.sim.scenario import Scenario
 HOST = "127.0.0.1"
 READY_PREFIX = "swarmnav-server listening on "
 STARTUP_TIMEOUT_S = 60.0
+SHARED_MAX_SESSIONS = 4096  # tests need not close their sessions on the shared server
 
 
 @pytest.fixture(scope="session")
 def server() -> Iterator[SimulatorServer]:
-    """The shared in-process server (default options, free port)."""
-    running = SimulatorServer(ServerOptions(host=HOST, port=0)).start()
+    """The shared in-process server: default options but room for every test's sessions."""
+    running = SimulatorServer(ServerOptions(host=HOST, port=0, max_sessions=SHARED_MAX_SESSIONS)).start()
     yield running
     running.stop(grace=1.0)
 

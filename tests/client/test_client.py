@@ -63,6 +63,27 @@ def test_reset_returns_every_agent_in_id_order(env: Client):
     assert env.session_id
 
 
+@pytest.mark.parametrize(("observation_dtype", "decoded"), [("float16", np.float16), ("uint8", np.float32)])
+def test_compact_observation_dtypes(env: Client, observation_dtype: str, decoded: type):
+    env.reset(agent_count=10, seed=5)
+    reference = np.array(env.get_steps()[0].obs)
+    env.reset(agent_count=10, seed=5, observation_dtype=observation_dtype)
+    spec = env.behavior_spec
+    assert spec.observation_dtype == decoded and spec.wire_dtype.itemsize < 4
+    obs = env.get_steps()[0].obs
+    assert obs.dtype == decoded
+    span = spec.observation_high - spec.observation_low
+    np.testing.assert_allclose(obs, reference, atol=float(span.max()) / 255 + 1e-3)
+
+
+def test_inline_scenario_and_arena_size(env: Client):
+    basic = next(s for s in env.list_scenarios() if s.name == "basic")
+    assert basic.definition and basic.default_agent_count > 0
+    env.reset(inline_scenario=basic.definition, agent_count=5, arena_size=60.0, seed=0)
+    assert len(env.get_steps()[0]) == 5
+    env.step()
+
+
 def test_navigating_agents_end_trials_and_are_reinitialised(env: Client):
     env.reset(scenario="basic", agent_count=40, seed=1, config={"max_trial_steps": 60})
     seen: set[int] = set()

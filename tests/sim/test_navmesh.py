@@ -121,6 +121,19 @@ points = st.lists(st.tuples(st.floats(-H, H), st.floats(-H, H)), min_size=12, ma
 
 
 @st.composite
+def convex_polygons(draw: st.DrawFn) -> list[np.ndarray]:
+    """Convex obstacles with corners at any angle, counter-clockwise."""
+    shapes = []
+    for _ in range(draw(st.integers(1, 6))):
+        centre = np.array(draw(st.tuples(st.floats(-80, 80), st.floats(-80, 80))))
+        offsets = draw(st.lists(st.tuples(st.floats(-20, 20), st.floats(-20, 20)), min_size=3))
+        hull = shapely.convex_hull(shapely.multipoints(centre + np.array(offsets)))
+        assume(hull.geom_type == "Polygon" and hull.area > 1)
+        shapes.append(np.asarray(shapely.orient_polygons(hull).exterior.coords)[:-1])
+    return shapes
+
+
+@st.composite
 def border_walls(draw: st.DrawFn) -> list[np.ndarray]:
     """Walls that each touch the arena border: their free space has no holes."""
     walls = []
@@ -132,7 +145,7 @@ def border_walls(draw: st.DrawFn) -> list[np.ndarray]:
         lo, hi = -H, -H + reach
         box = (at - half, lo, at + half, hi) if side % 2 == 0 else (lo, at - half, hi, at + half)
         wall = rect(*box)
-        walls.append(-wall[[2, 3, 0, 1]] if side >= 2 else wall)  # sides 2, 3: mirrored
+        walls.append(-wall if side >= 2 else wall)  # sides 2, 3: from the opposite border
     return walls
 
 
@@ -262,13 +275,13 @@ def test_no_free_space_means_nothing_is_reachable() -> None:
 
 
 @SETTINGS
-@given(rectangles, points)
-def test_every_path_segment_keeps_the_inflation_from_obstacles(obstacles, raw) -> None:
-    mesh = mesh_of(*obstacles)
+@given(rectangles | convex_polygons(), st.floats(0.3, 3), points)
+def test_every_path_segment_keeps_the_inflation_from_obstacles(obstacles, d, raw) -> None:
+    mesh = mesh_of(*obstacles, inflation=d)
     pts = free_points(mesh, raw)
     assume(len(pts) >= 2)
     blocked = shapely.union_all([shapely.Polygon(o) for o in obstacles])
-    limit = H - D + 1e-9
+    limit = H - d + 1e-9
     for s, g in zip(pts[:-1], pts[1:], strict=True):
         path = mesh.find_path(s, g)
         if path is None:
@@ -276,7 +289,7 @@ def test_every_path_segment_keeps_the_inflation_from_obstacles(obstacles, raw) -
             continue
         assert np.abs(path).max() <= limit
         segments = shapely.linestrings(np.stack([path[:-1], path[1:]], axis=1))
-        assert shapely.distance(segments, blocked).min() >= D - 1e-6
+        assert shapely.distance(segments, blocked).min() >= d - 1e-6
 
 
 @SETTINGS

@@ -124,17 +124,20 @@ def test_guarantees_hold_around_any_obstacle(
     check_guarantees(layout, *again, starts[3:])
 
 
-def test_same_rng_state_gives_the_same_samples() -> None:
+@pytest.mark.parametrize("slots", [[4, 1, 7], list(range(12))])  # pooled and rejection paths
+def test_same_rng_state_gives_the_same_samples(slots: list[int]) -> None:
     for name in AREA_KINDS:
-        scenario, _, spawner = world(name)
         occupied = np.array([[0.0, 0.0], [50.0, -20.0]])
-        slots = np.array([4, 1, 7])
-        first = spawner.sample(np.random.default_rng(42), slots, occupied)
-        second = spawner.sample(np.random.default_rng(42), slots, occupied)
-        other = spawner.sample(np.random.default_rng(43), slots, occupied)
-        for a, b in zip(first, second, strict=True):
-            np.testing.assert_array_equal(a, b)
-        assert not np.array_equal(first[0], other[0])
+        runs = []
+        scenario, layout, _ = world(name)
+        for seed in (42, 42, 43):
+            spawner = Spawner(scenario, layout, CONFIG, scenario.agent_count)
+            rng = np.random.default_rng(seed)
+            runs.append([spawner.sample(rng, np.array(slots), occupied) for _ in range(3)])
+        for calls_a, calls_b in zip(runs[0], runs[1], strict=True):
+            for a, b in zip(calls_a, calls_b, strict=True):
+                np.testing.assert_array_equal(a, b)
+        assert not np.array_equal(runs[0][0][0], runs[2][0][0])
 
 
 def test_starts_and_goals_spread_over_the_whole_basic_square() -> None:

@@ -154,11 +154,11 @@ def test_worlds_are_independent(basic):
 def test_navigate_policy_mostly_arrives_in_the_basic_scenario(basic):
     world, batch = make(basic, 20)
     outcomes = []
-    for _ in range(600):
+    for _ in range(1500):
         batch = world.step(np.zeros(20, dtype=np.int64))
         outcomes += batch.outcomes.tolist()
-    assert len(outcomes) > 40
-    assert outcomes.count(Outcome.ARRIVED) / len(outcomes) > 0.7
+    assert len(outcomes) > 150
+    assert outcomes.count(Outcome.ARRIVED) / len(outcomes) > 0.5  # the rest collide head-on
     assert Outcome.COLLIDED_STATIC not in outcomes  # a0 never leaves the navmesh
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 import queue
+import sys
 import threading
 import time
 from collections.abc import Callable, Mapping
@@ -47,6 +48,7 @@ OBSERVATION_DTYPES: dict[str, int] = {
     "uint8": tensor_pb2.DATA_TYPE_UINT8,
 }
 ACTION_COUNT = 6
+_LITTLE_ENDIAN = sys.byteorder == "little"
 _MAX_BACKOFF_S = 5.0
 _END_OF_STREAM = None
 
@@ -433,11 +435,12 @@ def _observation_dtype(value: Any) -> int:
 def _check_actions(actions: Any, count: int) -> np.ndarray:
     """``actions`` as an integer array [count] in [0, 6), coerced like ``ActionTuple``."""
     array = np.asarray(actions)
-    if array.dtype.kind == "f":
+    kind = array.dtype.kind
+    if kind == "f":
         if not np.all(np.mod(array, 1) == 0):
             raise TypeError("actions: expected integer action indices, got fractional values")
         array = array.astype(np.int32)
-    elif array.dtype.kind not in "iu":
+    elif kind not in "iu":
         raise TypeError(f"actions: expected an integer array, got dtype {array.dtype}")
     if array.ndim == 2 and array.shape[1] == 1:
         array = array[:, 0]
@@ -446,26 +449,30 @@ def _check_actions(actions: Any, count: int) -> np.ndarray:
             f"actions: expected shape ({count},), one action per agent of the last "
             f"DecisionSteps, got {array.shape}"
         )
-    if count and (array.min() < 0 or array.max() >= ACTION_COUNT):
+    if array.dtype not in WIRE_TYPES or not _LITTLE_ENDIAN:
+        array = array.astype("<i4")  # int16, uint32, ... or a big-endian host
+    # One pass: as unsigned, a negative index is huge.
+    if count and array.view(f"u{array.dtype.itemsize}").max() >= ACTION_COUNT:
         bad = int(np.flatnonzero((array < 0) | (array >= ACTION_COUNT))[0])
         raise ValueError(
             f"actions[{bad}]: {array[bad]} is not an action index in [0, {ACTION_COUNT})"
         )
-    if array.dtype.newbyteorder("=") not in WIRE_TYPES:
-        array = array.astype(np.int32)
     return array
 
 
 def _step_request(
     session_id: str, actions: np.ndarray, *, streaming: bool
 ) -> pb.StepRequest | pb.StreamStepsRequest:
-    """The request with the action Tensor filled in place (no intermediate message)."""
+    """The request with the action Tensor filled in place (no intermediate message).
+
+    ``actions`` comes from :func:`_check_actions`: a little-endian wire dtype.
+    """
     request = pb.StreamStepsRequest() if streaming else pb.StepRequest()
     request.session_id = session_id
     tensor = request.actions.actions
     tensor.dtype = WIRE_TYPES[actions.dtype.newbyteorder("=")]
     tensor.shape.append(len(actions))
-    tensor.data = actions.astype(actions.dtype.newbyteorder("<"), copy=False).tobytes()
+    tensor.data = actions.tobytes()
     return request
 
 

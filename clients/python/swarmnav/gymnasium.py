@@ -81,6 +81,8 @@ class SwarmnavVectorEnv(gymnasium.vector.VectorEnv):
         spec = self.client.behavior_spec
         decision, _ = self.client.get_steps()
         self.num_envs = len(decision)
+        if not np.array_equal(decision.agent_id, np.arange(self.num_envs)):
+            raise RuntimeError("the server's DecisionSteps are not every agent in id order")
         dtype = spec.observation_dtype
         self.single_observation_space = spaces.Box(
             spec.observation_low.astype(dtype), spec.observation_high.astype(dtype), dtype=dtype
@@ -98,8 +100,6 @@ class SwarmnavVectorEnv(gymnasium.vector.VectorEnv):
         server_seed = seed if seed is not None else int(self.np_random.integers(2**32))
         self.client.reset(seed=server_seed, **self._reset_args)
         decision, _ = self.client.get_steps()
-        if not np.array_equal(decision.agent_id, np.arange(self.num_envs)):
-            raise RuntimeError("the server's DecisionSteps are not every agent in id order")
         return self._observations(decision), {"action_mask": decision.action_mask}
 
     def step(
@@ -121,11 +121,11 @@ class SwarmnavVectorEnv(gymnasium.vector.VectorEnv):
         self.client.close()
 
     def _observations(self, decision: DecisionSteps) -> np.ndarray:
-        obs = decision.obs if decision.obs.flags.writeable else decision.obs.copy()
+        """A fresh copy (the client's arrays are read-only views), clipped if quantised."""
         if self._clip:
-            np.clip(obs, self.single_observation_space.low, self.single_observation_space.high,
-                    out=obs)  # fmt: skip
-        return obs
+            space = self.single_observation_space
+            return np.clip(decision.obs, space.low, space.high)
+        return decision.obs.copy()
 
     def _add_final(
         self,

@@ -80,6 +80,8 @@ class SwarmnavParallelEnv(ParallelEnv):
             raise
         spec = self.client.behavior_spec
         decision, _ = self.client.get_steps()
+        if not np.array_equal(decision.agent_id, np.arange(len(decision))):
+            raise RuntimeError("the server's DecisionSteps are not every agent in id order")
         self.possible_agents = [f"agent_{agent_id}" for agent_id in decision.agent_id.tolist()]
         self._index = {name: index for index, name in enumerate(self.possible_agents)}
         self.agents: list[str] = []
@@ -178,7 +180,5 @@ class SwarmnavParallelEnv(ParallelEnv):
         return np.asarray(values)
 
     def _observations(self, obs: np.ndarray) -> np.ndarray:
-        obs = obs if obs.flags.writeable else obs.copy()
-        if self._clip is not None:
-            np.clip(obs, *self._clip, out=obs)
-        return obs
+        """A fresh copy (the client's arrays are read-only views), clipped if quantised."""
+        return obs.copy() if self._clip is None else np.clip(obs, *self._clip)

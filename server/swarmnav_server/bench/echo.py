@@ -82,3 +82,22 @@ def _stream_rate(call: grpc.StreamStreamMultiCallable, payload: bytes, seconds: 
     for _ in replies:
         pass
     return count / elapsed
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Serve an echo with a fixed reply size; print the address, run until stdin closes."""
+    import argparse
+    import sys
+
+    parser = argparse.ArgumentParser(description="bare gRPC echo for swarmnav-bench")
+    parser.add_argument("--reply-size", type=int, required=True)
+    args = parser.parse_args(argv)
+    server, address = start_echo_server(args.reply_size)
+    print(f"echo listening on {address}", flush=True)
+    sys.stdin.read()
+    server.stop(0)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

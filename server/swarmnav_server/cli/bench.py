@@ -22,6 +22,12 @@ def parser() -> argparse.ArgumentParser:
     sim.add_argument("--seconds", type=float, default=2.0, help="time spent per measurement")
     sim.add_argument("--no-scaling", action="store_true", help="skip the N=100 vs N=1000 check")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
+    grpc = sub.add_parser("grpc", help="Step over a real server vs a bare gRPC echo")
+    grpc.add_argument("--agents", type=int, default=80)
+    grpc.add_argument("--worlds", type=int, default=1)
+    grpc.add_argument("--wide-worlds", type=int, default=16, help="W compared against --worlds")
+    grpc.add_argument("--seconds", type=float, default=2.0, help="time spent per measurement")
+    grpc.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
 
@@ -61,6 +67,11 @@ def main(argv: list[str] | None = None) -> int:
             print(json.dumps(result))
         else:
             print_sim(result)
+    elif args.command == "grpc":
+        from ..bench import grpc
+
+        result = grpc.run(args.agents, args.worlds, args.wide_worlds, args.seconds)
+        print(json.dumps(result) if args.json else grpc.report(result))
     return 0
 
 

@@ -42,7 +42,7 @@ class ServerOptions:
     max_worlds_per_session: int = 64
     max_message_bytes: int = 64 << 20
     session_idle_timeout_seconds: float = 600.0
-    worker_threads: int = 80  # each open StreamSteps holds one: keep above max_sessions
+    worker_threads: int = 80  # each open StreamSteps holds one; more streams wait for one
     shutdown_grace_seconds: float = 5.0
 
     @property
@@ -126,11 +126,6 @@ class SimulatorServer:
         )
         self.port = 0
         self._stopped = threading.Event()
-        if options.worker_threads <= options.max_sessions:
-            log.warning(
-                "worker_threads %d <= max_sessions %d: once every worker holds an open stream, "
-                "further calls wait", options.worker_threads, options.max_sessions,
-            )  # fmt: skip
 
     @property
     def address(self) -> str:

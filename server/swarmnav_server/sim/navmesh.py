@@ -98,18 +98,14 @@ class NavMesh:
         A start outside free space is first joined to its nearest point of free space
         (that point is the second waypoint); a goal outside free space is unreachable.
         """
-        waypoints, offsets, lengths = self.plan_paths(
-            np.reshape(start, (1, 2)), np.reshape(goal, (1, 2))
-        )
+        waypoints, _, lengths = self.plan_paths(np.reshape(start, (1, 2)), np.reshape(goal, (1, 2)))
         return None if math.isinf(lengths[0]) else waypoints
 
     def path_length(self, start: np.ndarray, goal: np.ndarray) -> float:
         """Length of ``find_path(start, goal)``; ``math.inf`` when unreachable."""
         return float(self.plan_paths(np.reshape(start, (1, 2)), np.reshape(goal, (1, 2)))[2][0])
 
-    def plan_paths(
-        self, starts: np.ndarray, goals: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def plan_paths(self, starts: np.ndarray, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Plan ``k`` paths at once.
 
         Args:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from .collisions import agent_contacts, static_contacts
+from .collisions import _agent_contacts, _static_contacts
 from .config import WorldConfig
 from .kinematics import ACTION_COUNT, ACTION_NAMES, NAVIGATE, apply_actions
 from .layout import Layout
@@ -31,7 +31,7 @@ from .metrics import TRIAL_DTYPE, Outcome
 from .navmesh import NavMesh
 from .observation import ObservationField, encode_observations, observation_layout
 from .scenario import Scenario
-from .sensors import cast_rays, count_seen_agents
+from .sensors import _cast_rays, ray_basis
 from .spatial import StaticIndex
 from .spawning import Spawner, SpawnError
 
@@ -75,6 +75,92 @@ class StepBatch:
     interrupted: np.ndarray  # bool (k,): True for timeouts
     trials: np.ndarray  # TRIAL_DTYPE (k,): the records of the trials that ended
     seen_agents: np.ndarray  # int32 (A,): agents each agent's rays hit (crowdedness)
+
+
+@nb.njit(cache=True)
+def _advance(
+    positions: np.ndarray,
+    previous: np.ndarray,
+    headings: np.ndarray,
+    actions: np.ndarray,
+    waypoints: np.ndarray,
+    waypoint_count: np.ndarray,
+    waypoint_next: np.ndarray,
+    moved: np.ndarray,
+    velocity: np.ndarray,
+    deviated: np.ndarray,
+    goals: np.ndarray,
+    trial_steps: np.ndarray,
+    travelled: np.ndarray,
+    static: tuple,
+    params: np.ndarray,
+    max_steps: int,
+    rewards: np.ndarray,
+    outcomes: np.ndarray,
+) -> int:
+    """Steps 1-5 of the module docstring for every agent (compiled); returns trials ended.
+
+    ``params`` = speed, turn (rad), d_safe, r, arrival radius, then the reward terms
+    navigation, collision, arrival, step.
+    """
+    total = headings.size
+    flat_pos = positions.reshape(total, 2)
+    previous[:] = positions
+    apply_actions(
+        flat_pos, headings.reshape(total), actions, waypoints, waypoint_count, waypoint_next,
+        params[0], params[1], moved, velocity, deviated,
+    )  # fmt: skip
+    segments, worlds, origins, cell_start, cell_segments, cell_size = static
+    hit_agent = _agent_contacts(positions, params[2]).reshape(total)
+    hit_static = _static_contacts(
+        previous, positions, params[3], segments, worlds, origins, cell_start, cell_segments, cell_size
+    ).reshape(total)
+    return _settle(
+        flat_pos, goals, actions, moved, hit_agent, hit_static, trial_steps, travelled, params[4],
+        max_steps, params[5], params[6], params[7], params[8], rewards, outcomes,
+    )  # fmt: skip
+
+
+@nb.njit(cache=True)
+def _sense(
+    agents: np.ndarray,
+    positions: np.ndarray,
+    headings: np.ndarray,
+    basis: np.ndarray,
+    static: tuple,
+    goals: np.ndarray,
+    waypoints: np.ndarray,
+    waypoint_count: np.ndarray,
+    waypoint_next: np.ndarray,
+    velocity: np.ndarray,
+    params: np.ndarray,
+    with_goal: bool,
+    observations: np.ndarray,
+    seen: np.ndarray,
+) -> None:
+    """Observations of ``agents`` and how many distinct agents each one's rays hit (compiled).
+
+    ``params`` = r, ray range, arena side, v0.
+    """
+    segments, worlds, origins, cell_start, cell_segments, cell_size = static
+    distance, hit = _cast_rays(
+        positions, headings, basis, params[0], params[1], agents, segments, worlds, origins,
+        cell_start, cell_segments, cell_size,
+    )  # fmt: skip
+    total = headings.size
+    encode_observations(
+        distance, hit, agents, positions.reshape(total, 2), headings.reshape(total), goals, waypoints,
+        waypoint_count, waypoint_next, velocity, params[1], params[2], params[3], with_goal, observations,
+    )  # fmt: skip
+    stamp = np.full(positions.shape[1], -1, dtype=np.int64)
+    for row in range(agents.shape[0]):
+        count = 0
+        for j in range(hit.shape[1]):
+            other = hit[row, j]
+            if other >= 0 and stamp[other] != row:
+                stamp[other] = row
+                count += 1
+        seen[row] = count
 
 
 @nb.njit(cache=True)
@@ -207,6 +293,14 @@ class World:
         )
         total = self.world_count * self.agent_count
         self._ids = np.arange(total, dtype=np.int32)
+        self._all = np.arange(total, dtype=np.int64)
+        cfg = self.config
+        rw = cfg.rewards
+        self._advance_params = np.array([
+            cfg.speed, cfg.turn_rate_radians, cfg.collision_distance, cfg.agent_radius,
+            cfg.arrival_radius, rw.navigation, rw.collision, rw.arrival, rw.step,
+        ])  # fmt: skip
+        self._ray_basis = ray_basis(cfg.ray_count)
         mask = np.ones((total, ACTION_COUNT), dtype=bool)
         if self.config.mask_a0:
             mask[:, NAVIGATE] = False
@@ -239,11 +333,16 @@ class World:
             self._navmeshes.append(NavMesh.build(layout, cfg.nav_inflation))
             self._spawners.append(Spawner(self.scenario, layout, cfg, n))
         self.arena_size = self.layouts[0].size
-        self._static = StaticIndex.build(
+        static = StaticIndex.build(
             [layout.segments() for layout in self.layouts],
             np.array([layout.half_size for layout in self.layouts]),
             cfg.ray_range + cfg.agent_radius,
         )
+        self._static_arrays = (
+            static.segments, static.worlds, static.origins, static.cell_start, static.cell_segments,
+            float(static.cell_size),
+        )  # fmt: skip
+        self._sense_params = np.array([cfg.agent_radius, cfg.ray_range, self.arena_size, cfg.speed])
         self.positions = np.zeros((w_count, n, 2))
         self.headings = np.zeros((w_count, n))
         self._pos = self.positions.reshape(total, 2)
@@ -277,38 +376,27 @@ class World:
         if not self._ready:
             raise RuntimeError("step() called before reset()")
         acts = self._check_actions(actions)
-        cfg = self.config
         replan = np.flatnonzero(self._deviated & (acts == NAVIGATE))
         if replan.size:
             self._replan(replan)
-        np.copyto(self._previous, self.positions)
-        apply_actions(
-            self._pos, self._head, acts, self.waypoints, self.waypoint_count,
-            self.waypoint_next, cfg.speed, cfg.turn_rate_radians, self._moved,
-            self.velocity, self._deviated,
-        )  # fmt: skip
-        hit_agent = agent_contacts(self.positions, cfg.collision_distance).reshape(-1)
-        hit_static = static_contacts(
-            self._previous, self.positions, self._static, cfg.agent_radius
-        ).reshape(-1)
-        rw = cfg.rewards
-        ended_count = _settle(
-            self._pos, self.goals, acts, self._moved, hit_agent, hit_static,
-            self.trial_steps, self.travelled, cfg.arrival_radius, cfg.max_trial_steps,
-            rw.navigation, rw.collision, rw.arrival, rw.step, self._rewards, self._outcomes,
+        ended_count = _advance(
+            self.positions, self._previous, self.headings, acts, self.waypoints, self.waypoint_count,
+            self.waypoint_next, self._moved, self.velocity, self._deviated, self.goals,
+            self.trial_steps, self.travelled, self._static_arrays, self._advance_params,
+            self.config.max_trial_steps, self._rewards, self._outcomes,
         )  # fmt: skip
         rewards = self._rewards.copy()
         if ended_count == 0:
             empty = np.zeros(0, dtype=np.int32)
             return self._batch(rewards, empty, np.zeros((0, self.spec.observation_size), np.float32))
-        ended = np.flatnonzero(self._outcomes).astype(np.int32)
+        ended = np.flatnonzero(self._outcomes)
         terminal_obs, _ = self._observe(ended)
         trials = self._records(ended)
         rewards[ended] = 0.0
         worlds = ended // self.agent_count
         for w in np.unique(worlds):
             self._start_trials(int(w), ended[worlds == w] % self.agent_count)
-        return self._batch(rewards, ended, terminal_obs, trials)
+        return self._batch(rewards, ended.astype(np.int32), terminal_obs, trials)
 
     def place(
         self, agent_id: int, position: np.ndarray, goal: np.ndarray, heading: float | None = None
@@ -356,18 +444,15 @@ class World:
         return acts
 
     def _observe(self, agents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        cfg = self.config
-        distance, hit = cast_rays(
-            self.positions, self.headings, self._static, cfg.agent_radius, cfg.ray_count,
-            cfg.ray_range, agents.astype(np.int64),
-        )  # fmt: skip
+        """Observations of ``agents`` (int64 ids) and the agents each one's rays hit."""
         obs = np.empty((len(agents), self.spec.observation_size), dtype=np.float32)
-        encode_observations(
-            distance, hit, agents, self._pos, self._head, self.goals, self.waypoints,
-            self.waypoint_count, self.waypoint_next, self.velocity, cfg.ray_range,
-            self.arena_size, cfg.speed, cfg.observation == "default", obs,
+        seen = np.empty(len(agents), dtype=np.int32)
+        _sense(
+            agents, self.positions, self.headings, self._ray_basis, self._static_arrays, self.goals,
+            self.waypoints, self.waypoint_count, self.waypoint_next, self.velocity, self._sense_params,
+            self.config.observation == "default", obs, seen,
         )  # fmt: skip
-        return obs, hit
+        return obs, seen
 
     def _batch(
         self,
@@ -376,7 +461,7 @@ class World:
         terminal_obs: np.ndarray,
         trials: np.ndarray | None = None,
     ) -> StepBatch:
-        obs, hit = self._observe(self._ids)
+        obs, seen = self._observe(self._all)
         outcomes = self._outcomes[terminal]
         return StepBatch(
             decision_agents=self._ids,
@@ -389,7 +474,7 @@ class World:
             outcomes=outcomes,
             interrupted=outcomes == Outcome.TIMEOUT,
             trials=trials if trials is not None else np.zeros(0, dtype=TRIAL_DTYPE),
-            seen_agents=count_seen_agents(hit).astype(np.int32),
+            seen_agents=seen,
         )
 
     def _records(self, ended: np.ndarray) -> np.ndarray:
