@@ -238,7 +238,9 @@ class _CandidatePool:
     def remaining(self) -> int:
         return len(self.starts) - self.next
 
-    def refill(self, areas: _TriangleAreas, pair_areas: np.ndarray, rng: np.random.Generator, trip2: float) -> None:
+    def refill(
+        self, areas: _TriangleAreas, pair_areas: np.ndarray, rng: np.random.Generator, trip2: float
+    ) -> None:
         drawn = areas.draw(rng, pair_areas, POOL_SIZE)
         s, g = drawn[0], drawn[1]
         d = g - s
