@@ -166,11 +166,12 @@ def _sense(
 @nb.njit(cache=True)
 def _install_trials(
     agents: np.ndarray,
+    rows: np.ndarray,
     starts: np.ndarray,
     goals: np.ndarray,
     headings: np.ndarray,
     waypoints: np.ndarray,
-    spans: np.ndarray,
+    offsets: np.ndarray,
     lengths: np.ndarray,
     arrival_radius: float,
     positions: np.ndarray,
@@ -187,8 +188,8 @@ def _install_trials(
     path_next: np.ndarray,
 ) -> None:
     """Write fresh trials (start, goal, heading, path, zeroed counters) for ``agents``."""
-    for i in range(agents.shape[0]):
-        a = agents[i]
+    for k in range(agents.shape[0]):
+        a, i = agents[k], rows[k]
         positions[a] = starts[i]
         trial_starts[a] = starts[i]
         trial_goals[a] = goals[i]
@@ -198,8 +199,8 @@ def _install_trials(
         trial_steps[a] = 0
         velocity[a] = 0.0
         deviated[a] = False
-        count = spans[i, 1] - spans[i, 0]
-        paths[a, :count] = waypoints[spans[i, 0] : spans[i, 1]]
+        count = offsets[i + 1] - offsets[i]
+        paths[a, :count] = waypoints[offsets[i] : offsets[i + 1]]
         path_count[a] = count
         path_next[a] = 1
 
@@ -393,9 +394,12 @@ class World:
         terminal_obs, _ = self._observe(ended)
         trials = self._records(ended)
         rewards[ended] = 0.0
-        worlds = ended // self.agent_count
-        for w in np.unique(worlds):
-            self._start_trials(int(w), ended[worlds == w] % self.agent_count)
+        if self.world_count == 1:
+            self._start_trials(0, ended)
+        else:
+            worlds = ended // self.agent_count
+            for w in np.unique(worlds):
+                self._start_trials(int(w), ended[worlds == w] % self.agent_count)
         return self._batch(rewards, ended.astype(np.int32), terminal_obs, trials)
 
     def place(
@@ -421,8 +425,9 @@ class World:
             raise ValueError(f"goal: {target.tolist()} is not reachable from {start.tolist()}")
         heading = np.arctan2(*(target - start)[::-1]) if heading is None else heading
         self._begin_trials(
-            np.array([agent_id]), start[None], target[None], np.array([heading]), waypoints, offsets, lengths
-        )
+            np.array([agent_id]), np.array([0]), start[None], target[None], np.array([heading]),
+            waypoints, offsets, lengths,
+        )  # fmt: skip
 
     # ----------------------------------------------------------------- internals
 
@@ -501,15 +506,12 @@ class World:
             starts, goals, headings = spawner.sample(self._rng, pending, occupied)
             waypoints, offsets, lengths = navmesh.plan_paths(starts, goals)
             ok = np.isfinite(lengths) & (lengths >= cfg.min_trip_length)
-            if ok.all():
-                self._begin_trials(world * n + pending, starts, goals, headings, waypoints, offsets, lengths)
-                return
             keep = np.flatnonzero(ok)
-            if keep.size:
-                self._begin_trials(
-                    world * n + pending[keep], starts[keep], goals[keep], headings[keep], waypoints,
-                    offsets[np.append(keep, keep + 1)].reshape(2, -1).T.copy(), lengths[keep],
-                )  # fmt: skip
+            self._begin_trials(
+                world * n + pending[keep], keep, starts, goals, headings, waypoints, offsets, lengths
+            )
+            if keep.size == pending.size:
+                return
             occupied = np.vstack([occupied, starts[keep]])
             pending = pending[~ok]
         raise SpawnError(
@@ -520,6 +522,7 @@ class World:
     def _begin_trials(
         self,
         agents: np.ndarray,
+        rows: np.ndarray,
         starts: np.ndarray,
         goals: np.ndarray,
         headings: np.ndarray,
@@ -527,15 +530,15 @@ class World:
         offsets: np.ndarray,
         lengths: np.ndarray,
     ) -> None:
-        """Install new trials; ``offsets`` is either (k+1,) CSR or (k, 2) [begin, end) rows."""
-        spans = offsets if offsets.ndim == 2 else np.stack([offsets[:-1], offsets[1:]], axis=1)
-        longest = int((spans[:, 1] - spans[:, 0]).max())
-        if longest > self.waypoints.shape[1]:
-            grown = np.zeros((len(self.waypoints), 2 * longest, 2))
-            grown[:, : self.waypoints.shape[1]] = self.waypoints
-            self.waypoints = grown
+        """Install trial ``rows[i]`` of a planned batch (CSR ``offsets``) for ``agents[i]``."""
+        if len(waypoints) > self.waypoints.shape[1]:  # some path may not fit: grow
+            longest = int(np.diff(offsets).max())
+            if longest > self.waypoints.shape[1]:
+                grown = np.zeros((len(self.waypoints), 2 * longest, 2))
+                grown[:, : self.waypoints.shape[1]] = self.waypoints
+                self.waypoints = grown
         _install_trials(
-            agents.astype(np.int64), starts, goals, headings, waypoints, spans, lengths,
+            agents, rows, starts, goals, headings, waypoints, offsets, lengths,
             self.config.arrival_radius, self._pos, self._head, self.starts, self.goals, self.shortest,
             self.travelled, self.trial_steps, self.velocity, self._deviated, self.waypoints,
             self.waypoint_count, self.waypoint_next,
