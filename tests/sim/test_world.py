@@ -162,6 +162,19 @@ def test_navigate_policy_mostly_arrives_in_the_basic_scenario(basic):
     assert Outcome.COLLIDED_STATIC not in outcomes  # a0 never leaves the navmesh
 
 
+@pytest.mark.parametrize(("name", "agents"), [("random_obstacle", 10), ("four_wall", 6), ("cross_road", 10)])
+def test_navigate_never_touches_a_static_obstacle(name, agents):
+    """a0 follows navmesh paths, which keep clear of obstacles even where they turn at
+    several waypoints in one step (the sweep must not cut the corner)."""
+    world = World(builtin_scenarios()[name], WorldConfig(), agent_count=agents, seed=3)
+    world.reset()
+    outcomes = []
+    for _ in range(1500):
+        outcomes += world.step(np.zeros(agents, dtype=np.int64)).outcomes.tolist()
+    assert Outcome.ARRIVED in outcomes
+    assert Outcome.COLLIDED_STATIC not in outcomes
+
+
 def test_heading_faces_the_goal_at_start(basic):
     world, _ = make(basic, 5)
     delta = world.goals - world.positions.reshape(-1, 2)

@@ -4,7 +4,10 @@ One `step` applies every agent's action, then, in this order (paper §3.2, §4.1
 
 1. kinematics (a0 follows the agent's cached navmesh path; see `kinematics`);
 2. contacts: centres of two agents closer than d_safe → both COLLIDED_AGENT; a disc
-   swept closer than r to a static edge → COLLIDED_STATIC (static wins if both);
+   swept closer than r to a static edge → COLLIDED_STATIC (static wins if both). The
+   sweep covers the last straight piece of the step's motion: all of it for a2 / a5,
+   and for an a0 move that turned at waypoints the piece from the last waypoint (the
+   earlier pieces lie on the navmesh path, which keeps clear of obstacles);
 3. arrival: centre within ``arrival_radius`` of the goal, and no collision → ARRIVED;
 4. timeout: the trial reached T steps without ending otherwise → TIMEOUT (interrupted);
 5. rewards: the step penalty, r0 for choosing a0, the arrival or collision term;
@@ -106,10 +109,17 @@ def _advance(
     total = headings.size
     flat_pos = positions.reshape(total, 2)
     previous[:] = positions
+    next_before = waypoint_next.copy()
     apply_actions(
         flat_pos, headings.reshape(total), actions, waypoints, waypoint_count, waypoint_next,
         params[0], params[1], moved, velocity, deviated,
     )  # fmt: skip
+    # An a0 move that turned at waypoints is swept from the last waypoint it reached: the
+    # pieces before lie on the navmesh path, and a chord across them would cut corners.
+    flat_previous = previous.reshape(total, 2)
+    for a in range(total):
+        if waypoint_next[a] > next_before[a]:
+            flat_previous[a] = waypoints[a, waypoint_next[a] - 1]
     segments, worlds, origins, cell_start, cell_segments, cell_size = static
     hit_agent = _agent_contacts(positions, params[2]).reshape(total)
     hit_static = _static_contacts(
