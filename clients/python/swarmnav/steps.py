@@ -157,8 +157,25 @@ class DecisionStep:
     action_mask: np.ndarray
 
 
+class _AgentRows:
+    """Indexing by agent id, shared by DecisionSteps and TerminalSteps."""
+
+    agent_id: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.agent_id)
+
+    def __iter__(self) -> Iterator[int]:
+        return iter(self.agent_id.tolist())
+
+    @cached_property
+    def agent_id_to_index(self) -> dict[int, int]:
+        """Row of each agent id in these arrays."""
+        return {agent: index for index, agent in enumerate(self.agent_id.tolist())}
+
+
 @dataclass(frozen=True, eq=False)
-class DecisionSteps:
+class DecisionSteps(_AgentRows):
     """Agents that must choose an action now: every agent, in agent-id order.
 
     Attributes:
@@ -173,17 +190,6 @@ class DecisionSteps:
     obs: np.ndarray
     reward: np.ndarray
     action_mask: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.agent_id)
-
-    def __iter__(self) -> Iterator[int]:
-        return iter(self.agent_id.tolist())
-
-    @cached_property
-    def agent_id_to_index(self) -> dict[int, int]:
-        """Row of each agent id in these arrays."""
-        return {agent: index for index, agent in enumerate(self.agent_id.tolist())}
 
     def __getitem__(self, agent_id: int) -> DecisionStep:
         index = self.agent_id_to_index[agent_id]
@@ -207,7 +213,7 @@ class TerminalStep:
 
 
 @dataclass(frozen=True, eq=False)
-class TerminalSteps:
+class TerminalSteps(_AgentRows):
     """Agents whose trial ended in the last step, before their re-initialisation.
 
     Attributes:
@@ -224,17 +230,6 @@ class TerminalSteps:
     reward: np.ndarray
     outcome: np.ndarray
     interrupted: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.agent_id)
-
-    def __iter__(self) -> Iterator[int]:
-        return iter(self.agent_id.tolist())
-
-    @cached_property
-    def agent_id_to_index(self) -> dict[int, int]:
-        """Row of each agent id in these arrays."""
-        return {agent: index for index, agent in enumerate(self.agent_id.tolist())}
 
     def __getitem__(self, agent_id: int) -> TerminalStep:
         index = self.agent_id_to_index[agent_id]
