@@ -14,6 +14,7 @@ from swarmnav_server.sim.sensors import (
     NOTHING,
     STATIC,
     _direction,
+    _on_segment,
     cast_rays,
     cast_rays_reference,
     count_seen_agents,
@@ -145,6 +146,16 @@ def test_direction_is_accurate_beyond_the_window_pad():
         got = [_direction(length * math.cos(a), length * math.sin(a)) for a in angles[::7]]
         error = np.angle(np.exp(1j * (np.array(got) - angles[::7])))
         assert np.abs(error).max() < 2e-5
+
+
+def test_on_segment_matches_the_division():
+    tiny, big = 5e-324, 1.7e308
+    values = [0.0, -0.0, tiny, -tiny, 1e-300, 0.5, 1.0, 1.0 + 2**-52, 1.0 - 2**-53, 3.0, big]
+    values += [-v for v in values]
+    for num in values:
+        for den in values:
+            if den != 0.0:
+                assert _on_segment(num, den) == (0.0 <= num / den <= 1.0), (num, den)
 
 
 def dense(shape, elements):

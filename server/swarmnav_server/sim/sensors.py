@@ -148,7 +148,7 @@ def _check_batch(positions: np.ndarray, headings: np.ndarray, static: StaticInde
         )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _cast_rays(
     positions,
     headings,
@@ -180,6 +180,12 @@ def _cast_rays(
     hit = np.empty((count, n_rays), dtype=np.int32)
     best = np.empty(n_rays)
     who = np.empty(n_rays, dtype=np.int32)
+    sorted_xy = np.empty((total, 2))  # agent centres in `order`
+    for k in range(total):
+        w = order[k] // n_agents
+        i = order[k] - w * n_agents
+        sorted_xy[k, 0], sorted_xy[k, 1] = positions[w, i, 0], positions[w, i, 1]
+    near = np.empty(total + 1, dtype=np.int64)  # candidates within reach, as ranks in `order`
     for row in range(count):
         q = row if query is None else query[row]
         w = q // n_agents
@@ -194,20 +200,24 @@ def _cast_rays(
         for k in range(lo, hi):
             s = cell_segments[k] if from_cells else k
             _rays_vs_segment(px, py, ch, sh, segments[s], basis, ray_range, best, who)
+        # Agents of the cells around (px, py): each row of cells is one run of `order`.
         n_x, n_y = shapes[w, 1], shapes[w, 2]
         x0 = cell_index(px - reach_box, frames[w, 0], frames[w, 2], n_x)
         x1 = cell_index(px + reach_box, frames[w, 0], frames[w, 2], n_x)
         y0 = cell_index(py - reach_box, frames[w, 1], frames[w, 2], n_y)
         y1 = cell_index(py + reach_box, frames[w, 1], frames[w, 2], n_y)
+        found = 0
         for cy in range(y0, y1 + 1):
-            for cx in range(x0, x1 + 1):
-                c = shapes[w, 0] + cy * n_x + cx
-                for k in range(start[c], start[c + 1]):
-                    other = order[k] - w * n_agents
-                    mx = positions[w, other, 0] - px
-                    my = positions[w, other, 1] - py
-                    if other != i and mx * mx + my * my < reach * reach:
-                        _rays_vs_disc(mx, my, ch, sh, radius, other, basis, best, who)
+            c = shapes[w, 0] + cy * n_x
+            for k in range(start[c + x0], start[c + x1 + 1]):
+                mx, my = sorted_xy[k, 0] - px, sorted_xy[k, 1] - py
+                near[found] = k
+                found += (mx * mx + my * my < reach * reach) & (order[k] != q)
+        for m in range(found):
+            k = near[m]
+            other = order[k] - w * n_agents
+            mx, my = sorted_xy[k, 0] - px, sorted_xy[k, 1] - py
+            _rays_vs_disc(mx, my, ch, sh, radius, other, basis, best, who)
         for j in range(n_rays):
             distance[row, j] = best[j]
             hit[row, j] = who[j]
@@ -244,17 +254,26 @@ def _rays_vs_segment(px, py, ch, sh, seg, basis, ray_range, best, who):
     # Next to an end or nearly on the segment the span is not trusted: test every ray.
     if min(ax * ax + ay * ay, bx * bx + by * by) < _NEAR * _NEAR or abs(span) > math.pi - 0.01:
         first, count = 0, basis.shape[0]
+    num_t = wx * ey - wy * ex
     for step in range(count):
         j = _wrap(first + step, basis.shape[0])
         ux = ch * basis[j, 0] - sh * basis[j, 1]
         uy = sh * basis[j, 0] + ch * basis[j, 1]
         denom = ux * ey - uy * ex
         if denom != 0.0:
-            t = (wx * ey - wy * ex) / denom
-            s = (wx * uy - wy * ux) / denom
-            if t >= 0.0 and 0.0 <= s <= 1.0 and t < best[j]:
+            t = num_t / denom
+            if t >= 0.0 and t < best[j] and _on_segment(wx * uy - wy * ux, denom):
                 best[j] = t
                 who[j] = STATIC
+
+
+@njit(cache=True, inline="always")
+def _on_segment(num_s, denom):
+    """Whether ``0 <= num_s / denom <= 1``, dividing only where the signs leave it open."""
+    if 0.0 <= num_s <= denom or denom <= num_s <= 0.0:
+        return True  # exact: the rounded quotient of such values lies in [0, 1]
+    s = num_s / denom
+    return 0.0 <= s <= 1.0
 
 
 @njit(cache=True, inline="always")
@@ -303,13 +322,11 @@ def _wrap(j, n):
 def _direction(x, y):
     """atan2(y, x) to within 1.2e-5 radians, far cheaper than libm's."""
     ax, ay = abs(x), abs(y)
-    if ax == 0.0 and ay == 0.0:
-        return 0.0
-    ratio = min(ax, ay) / max(ax, ay)
+    lo, hi = min(ax, ay), max(ax, ay)
+    ratio = lo / hi if hi > 0.0 else 0.0  # atan2(0, 0) = 0
     s = ratio * ratio
     angle = ratio * (_ATAN[0] + s * (_ATAN[1] + s * (_ATAN[2] + s * (_ATAN[3] + s * _ATAN[4]))))
-    if ay > ax:
-        angle = 0.5 * math.pi - angle
-    if x < 0.0:
-        angle = math.pi - angle
+    # Plain selects, no branches: the octant is a coin flip for the discs around an agent.
+    angle = 0.5 * math.pi - angle if ay > ax else angle
+    angle = math.pi - angle if x < 0.0 else angle
     return -angle if y < 0.0 else angle

@@ -80,6 +80,23 @@ class StepBatch:
     seen_agents: np.ndarray  # int32 (A,): agents each agent's rays hit (crowdedness)
 
 
+@dataclass(frozen=True)
+class _NoTerminal:
+    """The (read-only, shared) terminal fields of a step in which no trial ended."""
+
+    ids: np.ndarray
+    obs: np.ndarray
+    rewards: np.ndarray
+    outcomes: np.ndarray
+    interrupted: np.ndarray
+    trials: np.ndarray
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array.flags.writeable = False
+    return array
+
+
 @nb.njit(cache=True)
 def _advance(
     positions: np.ndarray,
@@ -315,9 +332,15 @@ class World:
         mask = np.ones((total, ACTION_COUNT), dtype=bool)
         if self.config.mask_a0:
             mask[:, NAVIGATE] = False
-        mask.flags.writeable = False
-        self._action_mask = mask
-        self._allowed = mask[0].copy()
+        self._action_mask = _frozen(mask)
+        self._no_terminal = _NoTerminal(
+            ids=_frozen(np.zeros(0, dtype=np.int32)),
+            obs=_frozen(np.zeros((0, self.spec.observation_size), dtype=np.float32)),
+            rewards=_frozen(np.zeros(0, dtype=np.float32)),
+            outcomes=_frozen(np.zeros(0, dtype=np.int8)),
+            interrupted=_frozen(np.zeros(0, dtype=bool)),
+            trials=_frozen(np.zeros(0, dtype=TRIAL_DTYPE)),
+        )
         self._ready = False
 
     # ----------------------------------------------------------------- life cycle
@@ -375,21 +398,17 @@ class World:
         for w in range(w_count):
             self._start_trials(w, np.arange(n))
         self._ready = True
-        empty = np.zeros(0, dtype=np.int32)
-        return self._batch(
-            rewards=np.zeros(total, dtype=np.float32),
-            terminal=empty,
-            terminal_obs=np.zeros((0, self.spec.observation_size), dtype=np.float32),
-        )
+        return self._batch(np.zeros(total, dtype=np.float32))
 
     def step(self, actions: np.ndarray) -> StepBatch:
         """Advance every world by one step; ``actions`` holds one int per agent id."""
         if not self._ready:
             raise RuntimeError("step() called before reset()")
         acts = self._check_actions(actions)
-        replan = np.flatnonzero(self._deviated & (acts == NAVIGATE))
-        if replan.size:
-            self._replan(replan)
+        if self._deviated.any():
+            replan = np.flatnonzero(self._deviated & (acts == NAVIGATE))
+            if replan.size:
+                self._replan(replan)
         ended_count = _advance(
             self.positions, self._previous, self.headings, acts, self.waypoints, self.waypoint_count,
             self.waypoint_next, self._moved, self.velocity, self._deviated, self.goals,
@@ -398,8 +417,7 @@ class World:
         )  # fmt: skip
         rewards = self._rewards.copy()
         if ended_count == 0:
-            empty = np.zeros(0, dtype=np.int32)
-            return self._batch(rewards, empty, np.zeros((0, self.spec.observation_size), np.float32))
+            return self._batch(rewards)
         ended = np.flatnonzero(self._outcomes)
         terminal_obs, _ = self._observe(ended)
         trials = self._records(ended)
@@ -472,11 +490,18 @@ class World:
     def _batch(
         self,
         rewards: np.ndarray,
-        terminal: np.ndarray,
-        terminal_obs: np.ndarray,
+        terminal: np.ndarray | None = None,
+        terminal_obs: np.ndarray | None = None,
         trials: np.ndarray | None = None,
     ) -> StepBatch:
+        """Every agent's observation, with the terminal rows given (none by default)."""
         obs, seen = self._observe(self._all)
+        if terminal is None:
+            e = self._no_terminal
+            return StepBatch(
+                self._ids, obs, rewards, self._action_mask, e.ids, e.obs, e.rewards, e.outcomes,
+                e.interrupted, e.trials, seen,
+            )  # fmt: skip
         outcomes = self._outcomes[terminal]
         return StepBatch(
             decision_agents=self._ids,
@@ -488,7 +513,7 @@ class World:
             terminal_rewards=self._rewards[terminal],
             outcomes=outcomes,
             interrupted=outcomes == Outcome.TIMEOUT,
-            trials=trials if trials is not None else np.zeros(0, dtype=TRIAL_DTYPE),
+            trials=trials,
             seen_agents=seen,
         )
 
