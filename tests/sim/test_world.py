@@ -182,3 +182,28 @@ def test_heading_faces_the_goal_at_start(basic):
         np.cos(world.headings.reshape(-1) - np.arctan2(delta[:, 1], delta[:, 0])), 1.0, atol=1e-9
     )
     assert np.isfinite(world.shortest).all() and (world.shortest > 0).all()
+
+
+@pytest.mark.parametrize("name", ["random_obstacle", "cross_road", "four_wall", "circle_transport"])
+def test_reinitialised_trials_keep_the_spawn_guarantees(name):
+    """Re-initialisation (the compiled pooled path, or the sampler for circles) places a
+    new start clear of every other agent, in free space, with a reachable goal."""
+    scenario = builtin_scenarios()[name]
+    world = World(scenario, WorldConfig(), agent_count=scenario.agent_count, seed=5)
+    world.reset()
+    cfg, checked = world.config, 0
+    for _ in range(400):
+        batch = world.step(np.zeros(world.agent_count, dtype=np.int64))
+        for a in batch.terminal_agents.tolist():
+            start, goal = world.positions[0, a], world.goals[a]
+            others = np.delete(world.positions[0], a, axis=0)
+            assert np.hypot(*(others - start).T).min() >= cfg.collision_distance + 0.5 - 1e-9
+            navmesh = world._navmeshes[0]
+            assert (navmesh.locate(np.array([start, goal])) >= 0).all()
+            path = world.waypoints[a, : world.waypoint_count[a]]
+            np.testing.assert_array_equal(path[0], start)
+            np.testing.assert_array_equal(path[-1], goal)
+            assert world.shortest[a] + cfg.arrival_radius >= cfg.min_trip_length
+            assert world.trial_steps[a] == 0 and world.travelled[a] == 0.0
+            checked += 1
+    assert checked > 20

@@ -105,6 +105,12 @@ class NavMesh:
         """Length of ``find_path(start, goal)``; ``math.inf`` when unreachable."""
         return float(self.plan_paths(np.reshape(start, (1, 2)), np.reshape(goal, (1, 2)))[2][0])
 
+    @property
+    def planner_arrays(self) -> tuple:
+        """The arrays compiled callers pass to :func:`plan_compiled` (neighbours,
+        components, boundary, locator)."""
+        return (self._neighbours, self.components, self._boundary, self._locator)
+
     def plan_paths(self, starts: np.ndarray, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Plan ``k`` paths at once.
 
@@ -376,6 +382,13 @@ def _plan_one(s, g, nbr, comp, boundary, locator, work, out, m):
     for w in range(first + 1, m):
         length += math.hypot(out[w, 0] - out[w - 1, 0], out[w, 1] - out[w - 1, 1])
     return m, length
+
+
+@njit(cache=True)
+def plan_compiled(starts, goals, planner):
+    """`NavMesh.plan_paths` for compiled callers; ``planner`` is `NavMesh.planner_arrays`."""
+    nbr, comp, boundary, locator = planner
+    return _plan(starts, goals, nbr, comp, boundary, locator)
 
 
 @njit(cache=True)

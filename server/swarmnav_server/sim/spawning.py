@@ -7,9 +7,11 @@ Guarantees, for every start and goal returned (`config` is the world's WorldConf
 * a start is at least ``config.collision_distance + SPAWN_SEPARATION_MARGIN`` from every
   occupied centre and from the other starts of the same call;
 * start and goal are at least ``config.min_trip_length`` apart (straight line);
-* the result depends only on the arguments, the state of `rng` and the spawner's earlier
-  calls (a few slots at a time are served from candidate pools drawn ahead from `rng`):
-  two spawners built alike and called alike return the same samples.
+* the result depends only on the arguments and the state of `rng`.
+
+`draw_candidates` serves callers that keep pools of candidates drawn ahead (the World's
+compiled re-initialisation): uniform (start, goal) pairs that already satisfy the trip
+length, left for the caller to check against the agents.
 
 Areas are sampled exactly: the free part of each spawn region is triangulated once, and a
 candidate is a uniform point of a triangle chosen by area. Only agent separation and trip
@@ -20,7 +22,6 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 import shapely
 from shapely.geometry import box
@@ -44,8 +45,6 @@ FIRST_BLOCK = 4  # candidates per slot in the first round; doubled each round
 MAX_BLOCK = 1024  # ... up to this
 MAX_ROUNDS = 24  # then SpawnError (about 17,000 candidates per slot)
 SLOT_CHUNK = 256  # slots placed together (their pairwise distances are compared at once)
-POOL_SLOTS = 8  # calls for at most this many slots draw from pre-drawn candidate pools
-POOL_SIZE = 256  # candidates drawn per pool refill
 CIRCLE_STEP = 0.05  # arc length between the points tried along the circle
 _DISTANCE_CHUNK = 1 << 20  # most candidate-agent pairs measured at once
 
@@ -75,7 +74,6 @@ class Spawner:
         clear = clear_space(layout, spawn_clearance(config))
         self._areas = _TriangleAreas([clear.intersection(box(*rect)) for rect in rects])
         self._pair_areas = np.array([[rects.index(s), rects.index(g)] for s, g in pairs])
-        self._pools: list[_CandidatePool] = [_CandidatePool() for _ in pairs]
 
     def sample(
         self, rng: np.random.Generator, slots: np.ndarray, occupied: np.ndarray
@@ -97,6 +95,33 @@ class Spawner:
         delta = goals - starts
         return starts, goals, np.arctan2(delta[:, 1], delta[:, 0])
 
+    @property
+    def pair_count(self) -> int:
+        """Number of (start region, goal region) pairs; 0 for the circle rule."""
+        return 0 if self._circle is not None else len(self._pair_areas)
+
+    def pairs_for(self, rng: np.random.Generator, slots: np.ndarray) -> np.ndarray:
+        """The region pair each of ``slots`` draws from (random for opposite edges)."""
+        if self._slot_pair is None:
+            return rng.integers(len(self._pair_areas), size=len(slots))
+        return self._slot_pair[slots]
+
+    def draw_candidates(
+        self, rng: np.random.Generator, pair: int, count: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Up to ``count`` uniform (start, goal) candidates of region pair ``pair`` that
+        keep the trip length; agent separation is left to the caller."""
+        drawn = self._areas.draw(rng, self._pair_areas[pair], count)
+        starts, goals = drawn[0], drawn[1]
+        d = goals - starts
+        keep = (d * d).sum(axis=-1) >= self._trip2
+        return starts[keep], goals[keep]
+
+    @property
+    def separation(self) -> float:
+        """Least distance from a new start to any other agent's centre."""
+        return float(np.sqrt(self._separation2))
+
     def _sample_areas(
         self, rng: np.random.Generator, slots: np.ndarray, occupied: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -104,10 +129,6 @@ class Spawner:
         pairs = (
             rng.integers(len(self._pair_areas), size=k) if self._slot_pair is None else self._slot_pair[slots]
         )
-        if k <= POOL_SLOTS:
-            found = self._from_pools(rng, pairs, occupied)
-            if found is not None:
-                return found
         areas = self._pair_areas[pairs]  # (k, 2): start area, goal area
         if k <= SLOT_CHUNK:
             return self._place(rng, slots, areas, occupied)
@@ -116,36 +137,6 @@ class Spawner:
             part = slice(i, i + SLOT_CHUNK)
             others = np.vstack([occupied, starts[:i]]) if i else occupied
             starts[part], goals[part] = self._place(rng, slots[part], areas[part], others)
-        return starts, goals
-
-    def _from_pools(
-        self, rng: np.random.Generator, pairs: np.ndarray, occupied: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray] | None:
-        """The fast path for a few slots: each takes the next pre-drawn candidate of its
-        region pair that keeps clear of the occupied centres and of the earlier slots.
-
-        Pools hold candidates that already satisfy the trip length; they are refilled
-        POOL_SIZE at a time from `rng`. None when a pool yields no free start in one
-        refill (a crowded region): the caller then falls back to rejection rounds.
-        """
-        k = len(pairs)
-        starts, goals = np.zeros((k, 2)), np.zeros((k, 2))
-        others = occupied
-        for row in range(k):
-            pool = self._pools[pairs[row]]
-            for _ in range(2):
-                if pool.remaining == 0:
-                    pool.refill(self._areas, self._pair_areas[pairs[row]], rng, self._trip2)
-                taken = _first_free(pool.starts, pool.next, others, self._separation2)
-                if taken >= 0:
-                    break
-                pool.next = len(pool.starts)
-            else:
-                return None
-            starts[row], goals[row] = pool.starts[taken], pool.goals[taken]
-            pool.next = taken + 1
-            if row + 1 < k:
-                others = np.vstack([others, starts[row : row + 1]])
         return starts, goals
 
     def _place(
@@ -224,44 +215,6 @@ def _region_pairs(scenario: Scenario, agent_count: int) -> tuple[list[tuple[Rect
     counts = scenario.group_counts(agent_count)
     pairs = [(group.region, group.goal_region) for group in spawn.groups]
     return pairs, np.repeat(np.arange(len(pairs)), counts)
-
-
-class _CandidatePool:
-    """Pre-drawn (start, goal) candidates of one region pair, consumed in order."""
-
-    def __init__(self) -> None:
-        self.starts = np.zeros((0, 2))
-        self.goals = np.zeros((0, 2))
-        self.next = 0
-
-    @property
-    def remaining(self) -> int:
-        return len(self.starts) - self.next
-
-    def refill(
-        self, areas: _TriangleAreas, pair_areas: np.ndarray, rng: np.random.Generator, trip2: float
-    ) -> None:
-        drawn = areas.draw(rng, pair_areas, POOL_SIZE)
-        s, g = drawn[0], drawn[1]
-        d = g - s
-        keep = (d * d).sum(axis=-1) >= trip2
-        self.starts, self.goals, self.next = s[keep], g[keep], 0
-
-
-@nb.njit(cache=True)
-def _first_free(candidates: np.ndarray, begin: int, others: np.ndarray, separation2: float) -> int:
-    """Index of the first candidate from ``begin`` on that keeps clear of ``others``, or -1."""
-    for c in range(begin, candidates.shape[0]):
-        x, y = candidates[c, 0], candidates[c, 1]
-        free = True
-        for o in range(others.shape[0]):
-            dx, dy = x - others[o, 0], y - others[o, 1]
-            if dx * dx + dy * dy < separation2:
-                free = False
-                break
-        if free:
-            return c
-    return -1
 
 
 def _far_from(points: np.ndarray, others: np.ndarray, separation2: float) -> np.ndarray:

@@ -37,8 +37,11 @@ from .scenario import Scenario
 from .sensors import _cast_rays, ray_basis
 from .spatial import StaticIndex
 from .spawning import Spawner, SpawnError
+from .trials import DONE, POOL_EMPTY, CandidatePools, start_trials_from_pools
 
 _MAX_SPAWN_ROUNDS = 100
+_POOLED_SLOTS = 16  # re-initialisations of at most this many agents of a world use the pools
+_MAX_REFILLS = 4  # pool refills one such call may make before the general path takes over
 
 
 @dataclass(frozen=True)
@@ -355,17 +358,20 @@ class World:
         self.layouts: list[Layout] = []
         self._navmeshes: list[NavMesh] = []
         self._spawners: list[Spawner] = []
+        self._pools: list[CandidatePools] = []
         shared = self.scenario.random_obstacles is None
         for w in range(w_count):
             if shared and w > 0:
                 self.layouts.append(self.layouts[0])
                 self._navmeshes.append(self._navmeshes[0])
                 self._spawners.append(self._spawners[0])
+                self._pools.append(self._pools[0])
                 continue
             layout = self.scenario.layout(self._rng, cfg, agent_count=n)
             self.layouts.append(layout)
             self._navmeshes.append(NavMesh.build(layout, cfg.nav_inflation))
             self._spawners.append(Spawner(self.scenario, layout, cfg, n))
+            self._pools.append(CandidatePools.empty(self._spawners[-1].pair_count))
         self.arena_size = self.layouts[0].size
         static = StaticIndex.build(
             [layout.segments() for layout in self.layouts],
@@ -531,6 +537,40 @@ class World:
 
     def _start_trials(self, world: int, slots: np.ndarray) -> None:
         """Fresh start, goal and path for ``slots`` of ``world`` (re-initialisation)."""
+        spawner = self._spawners[world]
+        if spawner.pair_count and len(slots) <= _POOLED_SLOTS:
+            slots = self._start_pooled_trials(world, np.asarray(slots, dtype=np.int64))
+            if slots.size == 0:
+                return
+        self._start_sampled_trials(world, slots)
+
+    def _start_pooled_trials(self, world: int, slots: np.ndarray) -> np.ndarray:
+        """The compiled path (`trials`); returns the slots it could not place."""
+        n, cfg = self.agent_count, self.config
+        spawner, pools = self._spawners[world], self._pools[world]
+        pairs = spawner.pairs_for(self._rng, slots)
+        pending = np.zeros(n, dtype=bool)
+        pending[slots] = True
+        agents, row, refills = world * n + slots, 0, 0
+        while True:
+            code, row, needed = start_trials_from_pools(
+                agents, pairs, row, pools.starts, pools.goals, pools.length, pools.next,
+                self.positions[world], pending, spawner.separation**2, cfg.min_trip_length,
+                cfg.arrival_radius, self._navmeshes[world].planner_arrays, self._pos, self._head,
+                self.starts, self.goals, self.shortest, self.travelled, self.trial_steps,
+                self.velocity, self._deviated, self.waypoints, self.waypoint_count, self.waypoint_next,
+            )  # fmt: skip
+            if code == DONE:
+                return slots[:0]
+            if code == POOL_EMPTY:
+                refills += 1
+                if refills > _MAX_REFILLS or pools.refill(spawner, self._rng, int(pairs[row])) == 0:
+                    return np.flatnonzero(pending)
+            else:
+                self._grow_waypoints(needed)
+
+    def _start_sampled_trials(self, world: int, slots: np.ndarray) -> None:
+        """The general path: `Spawner.sample`, then plan, until every slot has a trial."""
         n, cfg = self.agent_count, self.config
         others = np.ones(n, dtype=bool)
         others[slots] = False
@@ -567,11 +607,7 @@ class World:
     ) -> None:
         """Install trial ``rows[i]`` of a planned batch (CSR ``offsets``) for ``agents[i]``."""
         if len(waypoints) > self.waypoints.shape[1]:  # some path may not fit: grow
-            longest = int(np.diff(offsets).max())
-            if longest > self.waypoints.shape[1]:
-                grown = np.zeros((len(self.waypoints), 2 * longest, 2))
-                grown[:, : self.waypoints.shape[1]] = self.waypoints
-                self.waypoints = grown
+            self._grow_waypoints(int(np.diff(offsets).max()))
         _install_trials(
             agents, rows, starts, goals, headings, waypoints, offsets, lengths,
             self.config.arrival_radius, self._pos, self._head, self.starts, self.goals, self.shortest,
@@ -592,11 +628,15 @@ class World:
                     self._set_path(int(a), waypoints[offsets[i] : offsets[i + 1]])
         self._deviated[agents] = False
 
-    def _set_path(self, agent: int, path: np.ndarray) -> None:
-        if len(path) > self.waypoints.shape[1]:
-            grown = np.zeros((len(self.waypoints), 2 * len(path), 2))
+    def _grow_waypoints(self, needed: int) -> None:
+        """Make room for paths of ``needed`` waypoints."""
+        if needed > self.waypoints.shape[1]:
+            grown = np.zeros((len(self.waypoints), 2 * needed, 2))
             grown[:, : self.waypoints.shape[1]] = self.waypoints
             self.waypoints = grown
+
+    def _set_path(self, agent: int, path: np.ndarray) -> None:
+        self._grow_waypoints(len(path))
         self.waypoints[agent, : len(path)] = path
         self.waypoint_count[agent] = len(path)
         self.waypoint_next[agent] = 1

@@ -1,0 +1,137 @@
+"""Compiled re-initialisation of ended trials from pools of pre-drawn candidates.
+
+Most steps end one or two trials. Drawing, checking and planning each new trial through
+the general `Spawner.sample` path costs tens of µs of Python, more than the step itself,
+so the World keeps, per region pair of its spawner, a pool of (start, goal) candidates
+drawn ahead (`Spawner.draw_candidates`, uniform and already far enough apart) and lets
+one compiled call take, for each ended agent, the first candidate of its pair that
+keeps clear of every other agent and whose goal the navmesh reaches by a path of at
+least ``min_trip_length``, plan that path and install the trial. Candidates are consumed
+in order, so runs stay deterministic; a pool that runs dry is refilled from the World's
+RNG and the call resumes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from .navmesh import plan_compiled
+from .spawning import Spawner
+
+POOL_SIZE = 256  # candidates drawn per refill
+DONE, POOL_EMPTY, PATH_TOO_LONG = 0, 1, 2
+
+
+@dataclass
+class CandidatePools:
+    """Pre-drawn candidates of each region pair, consumed in order."""
+
+    starts: np.ndarray  # (P, POOL_SIZE, 2)
+    goals: np.ndarray  # (P, POOL_SIZE, 2)
+    length: np.ndarray  # (P,) int64: valid candidates in each row
+    next: np.ndarray  # (P,) int64: the next candidate to offer
+
+    @classmethod
+    def empty(cls, pairs: int) -> CandidatePools:
+        return cls(
+            np.zeros((pairs, POOL_SIZE, 2)), np.zeros((pairs, POOL_SIZE, 2)),
+            np.zeros(pairs, dtype=np.int64), np.zeros(pairs, dtype=np.int64),
+        )  # fmt: skip
+
+    def refill(self, spawner: Spawner, rng: np.random.Generator, pair: int) -> int:
+        """Replace pair ``pair``'s candidates with fresh ones; returns how many."""
+        starts, goals = spawner.draw_candidates(rng, pair, POOL_SIZE)
+        count = len(starts)
+        self.starts[pair, :count] = starts
+        self.goals[pair, :count] = goals
+        self.length[pair], self.next[pair] = count, 0
+        return count
+
+
+@nb.njit(cache=True)
+def start_trials_from_pools(
+    agents: np.ndarray,
+    pairs: np.ndarray,
+    first_row: int,
+    pool_starts: np.ndarray,
+    pool_goals: np.ndarray,
+    pool_length: np.ndarray,
+    pool_next: np.ndarray,
+    world_positions: np.ndarray,
+    pending: np.ndarray,
+    separation2: float,
+    min_trip: float,
+    arrival_radius: float,
+    planner: tuple,
+    positions: np.ndarray,
+    headings: np.ndarray,
+    trial_starts: np.ndarray,
+    trial_goals: np.ndarray,
+    shortest: np.ndarray,
+    travelled: np.ndarray,
+    trial_steps: np.ndarray,
+    velocity: np.ndarray,
+    deviated: np.ndarray,
+    waypoints: np.ndarray,
+    waypoint_count: np.ndarray,
+    waypoint_next: np.ndarray,
+) -> tuple[int, int, int]:
+    """Start a trial for ``agents[first_row:]`` (flat ids of one world, slot = id - base).
+
+    ``world_positions`` is that world's (N, 2) view of ``positions``; ``pending`` marks
+    its slots that still wait for a start (their old positions do not block). Returns
+    ``(DONE, k, 0)``, or ``(POOL_EMPTY, row, 0)`` when the pool of ``pairs[row]`` ran
+    dry, or ``(PATH_TOO_LONG, row, waypoints_needed)`` when a path does not fit the
+    waypoint buffer; then the caller refills or grows and calls again from ``row``.
+    """
+    n = world_positions.shape[0]
+    base = agents[0] - (agents[0] % n)
+    start = np.empty((1, 2))
+    goal = np.empty((1, 2))
+    for row in range(first_row, agents.shape[0]):
+        a, p = agents[row], pairs[row]
+        slot = a - base
+        placed = False
+        while not placed:
+            c = pool_next[p]
+            if c >= pool_length[p]:
+                return POOL_EMPTY, row, 0
+            sx, sy = pool_starts[p, c, 0], pool_starts[p, c, 1]
+            free = True
+            for j in range(n):
+                if not pending[j]:
+                    dx, dy = world_positions[j, 0] - sx, world_positions[j, 1] - sy
+                    if dx * dx + dy * dy < separation2:
+                        free = False
+                        break
+            if not free:
+                pool_next[p] = c + 1
+                continue
+            start[0, 0], start[0, 1] = sx, sy
+            goal[0, 0], goal[0, 1] = pool_goals[p, c, 0], pool_goals[p, c, 1]
+            path, offsets, lengths = plan_compiled(start, goal, planner)
+            if not (np.isfinite(lengths[0]) and lengths[0] >= min_trip):
+                pool_next[p] = c + 1
+                continue
+            count = offsets[1]
+            if count > waypoints.shape[1]:
+                return PATH_TOO_LONG, row, count
+            pool_next[p] = c + 1
+            positions[a, 0], positions[a, 1] = sx, sy
+            trial_starts[a, 0], trial_starts[a, 1] = sx, sy
+            trial_goals[a, 0], trial_goals[a, 1] = goal[0, 0], goal[0, 1]
+            headings[a] = np.arctan2(goal[0, 1] - sy, goal[0, 0] - sx)
+            shortest[a] = lengths[0] - arrival_radius
+            travelled[a] = 0.0
+            trial_steps[a] = 0
+            velocity[a] = 0.0
+            deviated[a] = False
+            waypoints[a, :count] = path[:count]
+            waypoint_count[a] = count
+            waypoint_next[a] = 1
+            pending[slot] = False
+            placed = True
+    return DONE, agents.shape[0], 0
