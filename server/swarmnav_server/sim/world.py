@@ -194,6 +194,31 @@ def _sense(
 
 
 @nb.njit(cache=True)
+def _fill_records(
+    trials: np.ndarray,
+    ended: np.ndarray,
+    agent_count: int,
+    starts: np.ndarray,
+    goals: np.ndarray,
+    shortest: np.ndarray,
+    travelled: np.ndarray,
+    trial_steps: np.ndarray,
+    outcomes: np.ndarray,
+) -> None:
+    """Write the TRIAL_DTYPE record of each ended agent's trial."""
+    for k in range(ended.shape[0]):
+        a, record = ended[k], trials[k]
+        record.world = a // agent_count
+        record.agent = a % agent_count
+        record.start[0], record.start[1] = starts[a, 0], starts[a, 1]
+        record.goal[0], record.goal[1] = goals[a, 0], goals[a, 1]
+        record.shortest_length = shortest[a]
+        record.travelled = travelled[a]
+        record.steps = trial_steps[a]
+        record.outcome = outcomes[a]
+
+
+@nb.njit(cache=True)
 def _install_trials(
     agents: np.ndarray,
     rows: np.ndarray,
@@ -524,15 +549,11 @@ class World:
         )
 
     def _records(self, ended: np.ndarray) -> np.ndarray:
-        trials = np.zeros(len(ended), dtype=TRIAL_DTYPE)
-        trials["world"] = ended // self.agent_count
-        trials["agent"] = ended % self.agent_count
-        trials["start"] = self.starts[ended]
-        trials["goal"] = self.goals[ended]
-        trials["shortest_length"] = self.shortest[ended]
-        trials["travelled"] = self.travelled[ended]
-        trials["steps"] = self.trial_steps[ended]
-        trials["outcome"] = self._outcomes[ended]
+        trials = np.empty(len(ended), dtype=TRIAL_DTYPE)
+        _fill_records(
+            trials, ended, self.agent_count, self.starts, self.goals, self.shortest, self.travelled,
+            self.trial_steps, self._outcomes,
+        )  # fmt: skip
         return trials
 
     def _start_trials(self, world: int, slots: np.ndarray) -> None:
