@@ -52,6 +52,48 @@ class CandidatePools:
 
 
 @nb.njit(cache=True)
+def install_trials(
+    agents: np.ndarray,
+    rows: np.ndarray,
+    starts: np.ndarray,
+    goals: np.ndarray,
+    headings: np.ndarray,
+    waypoints: np.ndarray,
+    offsets: np.ndarray,
+    lengths: np.ndarray,
+    arrival_radius: float,
+    positions: np.ndarray,
+    agent_headings: np.ndarray,
+    trial_starts: np.ndarray,
+    trial_goals: np.ndarray,
+    shortest: np.ndarray,
+    travelled: np.ndarray,
+    trial_steps: np.ndarray,
+    velocity: np.ndarray,
+    deviated: np.ndarray,
+    paths: np.ndarray,
+    path_count: np.ndarray,
+    path_next: np.ndarray,
+) -> None:
+    """Write fresh trials (start, goal, heading, path, zeroed counters) for ``agents``."""
+    for k in range(agents.shape[0]):
+        a, i = agents[k], rows[k]
+        positions[a] = starts[i]
+        trial_starts[a] = starts[i]
+        trial_goals[a] = goals[i]
+        agent_headings[a] = headings[i]
+        shortest[a] = lengths[i] - arrival_radius
+        travelled[a] = 0.0
+        trial_steps[a] = 0
+        velocity[a] = 0.0
+        deviated[a] = False
+        count = offsets[i + 1] - offsets[i]
+        paths[a, :count] = waypoints[offsets[i] : offsets[i + 1]]
+        path_count[a] = count
+        path_next[a] = 1
+
+
+@nb.njit(cache=True)
 def start_trials_from_pools(
     agents: np.ndarray,
     pairs: np.ndarray,
@@ -89,11 +131,11 @@ def start_trials_from_pools(
     """
     n = world_positions.shape[0]
     base = agents[0] - (agents[0] % n)
-    start = np.empty((1, 2))
-    goal = np.empty((1, 2))
+    start, goal, heading = np.empty((1, 2)), np.empty((1, 2)), np.empty(1)
+    agent, first = np.empty(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
     for row in range(first_row, agents.shape[0]):
         a, p = agents[row], pairs[row]
-        slot = a - base
+        slot, agent[0] = a - base, a
         placed = False
         while not placed:
             c = pool_next[p]
@@ -120,18 +162,12 @@ def start_trials_from_pools(
             if count > waypoints.shape[1]:
                 return PATH_TOO_LONG, row, count
             pool_next[p] = c + 1
-            positions[a, 0], positions[a, 1] = sx, sy
-            trial_starts[a, 0], trial_starts[a, 1] = sx, sy
-            trial_goals[a, 0], trial_goals[a, 1] = goal[0, 0], goal[0, 1]
-            headings[a] = np.arctan2(goal[0, 1] - sy, goal[0, 0] - sx)
-            shortest[a] = lengths[0] - arrival_radius
-            travelled[a] = 0.0
-            trial_steps[a] = 0
-            velocity[a] = 0.0
-            deviated[a] = False
-            waypoints[a, :count] = path[:count]
-            waypoint_count[a] = count
-            waypoint_next[a] = 1
+            heading[0] = np.arctan2(goal[0, 1] - sy, goal[0, 0] - sx)
+            install_trials(
+                agent, first, start, goal, heading, path, offsets, lengths, arrival_radius,
+                positions, headings, trial_starts, trial_goals, shortest, travelled, trial_steps,
+                velocity, deviated, waypoints, waypoint_count, waypoint_next,
+            )  # fmt: skip
             pending[slot] = False
             placed = True
     return DONE, agents.shape[0], 0

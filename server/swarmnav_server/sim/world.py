@@ -37,7 +37,7 @@ from .scenario import Scenario
 from .sensors import _cast_rays, ray_basis
 from .spatial import StaticIndex
 from .spawning import Spawner, SpawnError
-from .trials import DONE, POOL_EMPTY, CandidatePools, start_trials_from_pools
+from .trials import DONE, POOL_EMPTY, CandidatePools, install_trials, start_trials_from_pools
 
 _MAX_SPAWN_ROUNDS = 100
 _POOLED_SLOTS = 16  # re-initialisations of at most this many agents of a world use the pools
@@ -216,48 +216,6 @@ def _fill_records(
         record.travelled = travelled[a]
         record.steps = trial_steps[a]
         record.outcome = outcomes[a]
-
-
-@nb.njit(cache=True)
-def _install_trials(
-    agents: np.ndarray,
-    rows: np.ndarray,
-    starts: np.ndarray,
-    goals: np.ndarray,
-    headings: np.ndarray,
-    waypoints: np.ndarray,
-    offsets: np.ndarray,
-    lengths: np.ndarray,
-    arrival_radius: float,
-    positions: np.ndarray,
-    agent_headings: np.ndarray,
-    trial_starts: np.ndarray,
-    trial_goals: np.ndarray,
-    shortest: np.ndarray,
-    travelled: np.ndarray,
-    trial_steps: np.ndarray,
-    velocity: np.ndarray,
-    deviated: np.ndarray,
-    paths: np.ndarray,
-    path_count: np.ndarray,
-    path_next: np.ndarray,
-) -> None:
-    """Write fresh trials (start, goal, heading, path, zeroed counters) for ``agents``."""
-    for k in range(agents.shape[0]):
-        a, i = agents[k], rows[k]
-        positions[a] = starts[i]
-        trial_starts[a] = starts[i]
-        trial_goals[a] = goals[i]
-        agent_headings[a] = headings[i]
-        shortest[a] = lengths[i] - arrival_radius
-        travelled[a] = 0.0
-        trial_steps[a] = 0
-        velocity[a] = 0.0
-        deviated[a] = False
-        count = offsets[i + 1] - offsets[i]
-        paths[a, :count] = waypoints[offsets[i] : offsets[i + 1]]
-        path_count[a] = count
-        path_next[a] = 1
 
 
 @nb.njit(cache=True)
@@ -629,7 +587,7 @@ class World:
         """Install trial ``rows[i]`` of a planned batch (CSR ``offsets``) for ``agents[i]``."""
         if len(waypoints) > self.waypoints.shape[1]:  # some path may not fit: grow
             self._grow_waypoints(int(np.diff(offsets).max()))
-        _install_trials(
+        install_trials(
             agents, rows, starts, goals, headings, waypoints, offsets, lengths,
             self.config.arrival_radius, self._pos, self._head, self.starts, self.goals, self.shortest,
             self.travelled, self.trial_steps, self.velocity, self._deviated, self.waypoints,
