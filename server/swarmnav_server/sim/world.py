@@ -40,6 +40,7 @@ from .spawning import Spawner, SpawnError
 from .trials import DONE, POOL_EMPTY, CandidatePools, install_trials, start_trials_from_pools
 
 _MAX_SPAWN_ROUNDS = 100
+_TIMEOUT = np.int8(Outcome.TIMEOUT)
 _POOLED_SLOTS = 16  # re-initialisations of at most this many agents of a world use the pools
 _MAX_REFILLS = 4  # pool refills one such call may make before the general path takes over
 
@@ -60,7 +61,7 @@ class WorldSpec:
         return self.world_count * self.agent_count
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class StepBatch:
     """The outcome of a reset or a step, in the shape of ML-Agents' step lists.
 
@@ -191,6 +192,15 @@ def _sense(
                 stamp[other] = row
                 count += 1
         seen[row] = count
+
+
+@nb.njit(cache=True)
+def _step_and_sense(advance: tuple, sense: tuple, observations: np.ndarray, seen: np.ndarray) -> int:
+    """`_advance`, then, when no trial ended, every agent's `_sense` in the same call."""
+    ended = _advance(*advance)
+    if ended == 0:
+        _sense(*sense, observations, seen)
+    return ended
 
 
 @nb.njit(cache=True)
@@ -387,7 +397,7 @@ class World:
         for w in range(w_count):
             self._start_trials(w, np.arange(n))
         self._ready = True
-        return self._batch(np.zeros(total, dtype=np.float32))
+        return self._batch(np.zeros(total, dtype=np.float32), *self._observe(self._all))
 
     def step(self, actions: np.ndarray) -> StepBatch:
         """Advance every world by one step; ``actions`` holds one int per agent id."""
@@ -398,15 +408,23 @@ class World:
             replan = np.flatnonzero(self._deviated & (acts == NAVIGATE))
             if replan.size:
                 self._replan(replan)
-        ended_count = _advance(
-            self.positions, self._previous, self.headings, acts, self.waypoints, self.waypoint_count,
-            self.waypoint_next, self._moved, self.velocity, self._deviated, self.goals,
-            self.trial_steps, self.travelled, self._static_arrays, self._advance_params,
-            self.config.max_trial_steps, self._rewards, self._outcomes,
+        total = len(self._all)
+        obs = np.empty((total, self.spec.observation_size), dtype=np.float32)
+        seen = np.empty(total, dtype=np.int32)
+        ended_count = _step_and_sense(
+            (
+                self.positions, self._previous, self.headings, acts, self.waypoints,
+                self.waypoint_count, self.waypoint_next, self._moved, self.velocity, self._deviated,
+                self.goals, self.trial_steps, self.travelled, self._static_arrays,
+                self._advance_params, self.config.max_trial_steps, self._rewards, self._outcomes,
+            ),
+            self._sense_args(self._all),
+            obs,
+            seen,
         )  # fmt: skip
         rewards = self._rewards.copy()
         if ended_count == 0:
-            return self._batch(rewards)
+            return self._batch(rewards, obs, seen)
         ended = np.flatnonzero(self._outcomes)
         terminal_obs, _ = self._observe(ended)
         trials = self._records(ended)
@@ -417,7 +435,8 @@ class World:
             worlds = ended // self.agent_count
             for w in np.unique(worlds):
                 self._start_trials(int(w), ended[worlds == w] % self.agent_count)
-        return self._batch(rewards, ended.astype(np.int32), terminal_obs, trials)
+        self._sense_into(self._all, obs, seen)
+        return self._batch(rewards, obs, seen, ended.astype(np.int32), terminal_obs, trials)
 
     def place(
         self, agent_id: int, position: np.ndarray, goal: np.ndarray, heading: float | None = None
@@ -469,22 +488,29 @@ class World:
         """Observations of ``agents`` (int64 ids) and the agents each one's rays hit."""
         obs = np.empty((len(agents), self.spec.observation_size), dtype=np.float32)
         seen = np.empty(len(agents), dtype=np.int32)
-        _sense(
+        self._sense_into(agents, obs, seen)
+        return obs, seen
+
+    def _sense_into(self, agents: np.ndarray, obs: np.ndarray, seen: np.ndarray) -> None:
+        _sense(*self._sense_args(agents), obs, seen)
+
+    def _sense_args(self, agents: np.ndarray) -> tuple:
+        return (
             agents, self.positions, self.headings, self._ray_basis, self._static_arrays, self.goals,
             self.waypoints, self.waypoint_count, self.waypoint_next, self.velocity, self._sense_params,
-            self.config.observation == "default", obs, seen,
+            self.config.observation == "default",
         )  # fmt: skip
-        return obs, seen
 
     def _batch(
         self,
         rewards: np.ndarray,
+        obs: np.ndarray,
+        seen: np.ndarray,
         terminal: np.ndarray | None = None,
         terminal_obs: np.ndarray | None = None,
         trials: np.ndarray | None = None,
     ) -> StepBatch:
-        """Every agent's observation, with the terminal rows given (none by default)."""
-        obs, seen = self._observe(self._all)
+        """The batch of every agent's observation, with the terminal rows given (none by default)."""
         if terminal is None:
             e = self._no_terminal
             return StepBatch(
@@ -501,7 +527,7 @@ class World:
             terminal_observations=terminal_obs,
             terminal_rewards=self._rewards[terminal],
             outcomes=outcomes,
-            interrupted=outcomes == Outcome.TIMEOUT,
+            interrupted=outcomes == _TIMEOUT,
             trials=trials,
             seen_agents=seen,
         )
