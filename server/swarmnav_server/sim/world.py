@@ -204,6 +204,45 @@ def _step_and_sense(advance: tuple, sense: tuple, observations: np.ndarray, seen
 
 
 @nb.njit(cache=True)
+def _close_trials(
+    count: int,
+    outcomes: np.ndarray,
+    step_rewards: np.ndarray,
+    rewards: np.ndarray,
+    sense: tuple,
+    observation_size: int,
+    agent_count: int,
+    starts: np.ndarray,
+    goals: np.ndarray,
+    shortest: np.ndarray,
+    travelled: np.ndarray,
+    trial_steps: np.ndarray,
+    trials: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Step 6's first half for the ``count`` ended agents (compiled): their ids, final
+    observations, last rewards and outcomes; their records into ``trials[:count]``; and
+    a zero reward for the new trial in ``rewards``."""
+    ended = np.empty(count, dtype=np.int64)
+    k = 0
+    for a in range(outcomes.shape[0]):
+        if outcomes[a] != 0:
+            ended[k] = a
+            k += 1
+    observations = np.empty((count, observation_size), dtype=np.float32)
+    seen = np.empty(count, dtype=np.int32)
+    _sense(ended, *sense, observations, seen)
+    _fill_records(trials, ended, agent_count, starts, goals, shortest, travelled, trial_steps, outcomes)
+    last_rewards = np.empty(count, dtype=np.float32)
+    last_outcomes = np.empty(count, dtype=np.int8)
+    for i in range(count):
+        a = ended[i]
+        last_rewards[i] = step_rewards[a]
+        last_outcomes[i] = outcomes[a]
+        rewards[a] = 0.0
+    return ended, observations, last_rewards, last_outcomes
+
+
+@nb.njit(cache=True)
 def _fill_records(
     trials: np.ndarray,
     ended: np.ndarray,
@@ -337,6 +376,7 @@ class World:
             interrupted=_frozen(np.zeros(0, dtype=bool)),
             trials=_frozen(np.zeros(0, dtype=TRIAL_DTYPE)),
         )
+        self._trial_buffer = np.empty(total, dtype=TRIAL_DTYPE)
         self._ready = False
 
     # ----------------------------------------------------------------- life cycle
@@ -425,10 +465,12 @@ class World:
         rewards = self._rewards.copy()
         if ended_count == 0:
             return self._batch(rewards, obs, seen)
-        ended = np.flatnonzero(self._outcomes)
-        terminal_obs, _ = self._observe(ended)
-        trials = self._records(ended)
-        rewards[ended] = 0.0
+        ended, terminal_obs, terminal_rewards, outcomes = _close_trials(
+            ended_count, self._outcomes, self._rewards, rewards, self._sense_args(self._all)[1:],
+            self.spec.observation_size, self.agent_count, self.starts, self.goals, self.shortest,
+            self.travelled, self.trial_steps, self._trial_buffer,
+        )  # fmt: skip
+        trials = self._trial_buffer[:ended_count].copy()
         if self.world_count == 1:
             self._start_trials(0, ended)
         else:
@@ -436,7 +478,10 @@ class World:
             for w in np.unique(worlds):
                 self._start_trials(int(w), ended[worlds == w] % self.agent_count)
         self._sense_into(self._all, obs, seen)
-        return self._batch(rewards, obs, seen, ended.astype(np.int32), terminal_obs, trials)
+        return StepBatch(
+            self._ids, obs, rewards, self._action_mask, ended.astype(np.int32), terminal_obs,
+            terminal_rewards, outcomes, outcomes == _TIMEOUT, trials, seen,
+        )  # fmt: skip
 
     def place(
         self, agent_id: int, position: np.ndarray, goal: np.ndarray, heading: float | None = None
@@ -501,44 +546,13 @@ class World:
             self.config.observation == "default",
         )  # fmt: skip
 
-    def _batch(
-        self,
-        rewards: np.ndarray,
-        obs: np.ndarray,
-        seen: np.ndarray,
-        terminal: np.ndarray | None = None,
-        terminal_obs: np.ndarray | None = None,
-        trials: np.ndarray | None = None,
-    ) -> StepBatch:
-        """The batch of every agent's observation, with the terminal rows given (none by default)."""
-        if terminal is None:
-            e = self._no_terminal
-            return StepBatch(
-                self._ids, obs, rewards, self._action_mask, e.ids, e.obs, e.rewards, e.outcomes,
-                e.interrupted, e.trials, seen,
-            )  # fmt: skip
-        outcomes = self._outcomes[terminal]
+    def _batch(self, rewards: np.ndarray, obs: np.ndarray, seen: np.ndarray) -> StepBatch:
+        """The batch of a step (or reset) in which no trial ended."""
+        e = self._no_terminal
         return StepBatch(
-            decision_agents=self._ids,
-            observations=obs,
-            rewards=rewards,
-            action_mask=self._action_mask,
-            terminal_agents=terminal,
-            terminal_observations=terminal_obs,
-            terminal_rewards=self._rewards[terminal],
-            outcomes=outcomes,
-            interrupted=outcomes == _TIMEOUT,
-            trials=trials,
-            seen_agents=seen,
-        )
-
-    def _records(self, ended: np.ndarray) -> np.ndarray:
-        trials = np.empty(len(ended), dtype=TRIAL_DTYPE)
-        _fill_records(
-            trials, ended, self.agent_count, self.starts, self.goals, self.shortest, self.travelled,
-            self.trial_steps, self._outcomes,
+            self._ids, obs, rewards, self._action_mask, e.ids, e.obs, e.rewards, e.outcomes,
+            e.interrupted, e.trials, seen,
         )  # fmt: skip
-        return trials
 
     def _start_trials(self, world: int, slots: np.ndarray) -> None:
         """Fresh start, goal and path for ``slots`` of ``world`` (re-initialisation)."""
