@@ -195,11 +195,13 @@ def _sense(
 
 
 @nb.njit(cache=True)
-def _step_and_sense(advance: tuple, sense: tuple, observations: np.ndarray, seen: np.ndarray) -> int:
-    """`_advance`, then, when no trial ended, every agent's `_sense` in the same call."""
+def _step_and_sense(
+    advance: tuple, agents: np.ndarray, sense: tuple, observations: np.ndarray, seen: np.ndarray
+) -> int:
+    """`_advance`, then, when no trial ended, the `_sense` of ``agents`` in the same call."""
     ended = _advance(*advance)
     if ended == 0:
-        _sense(*sense, observations, seen)
+        _sense(agents, *sense, observations, seen)
     return ended
 
 
@@ -458,7 +460,8 @@ class World:
                 self.goals, self.trial_steps, self.travelled, self._static_arrays,
                 self._advance_params, self.config.max_trial_steps, self._rewards, self._outcomes,
             ),
-            self._sense_args(self._all),
+            self._all,
+            self._sense_state(),
             obs,
             seen,
         )  # fmt: skip
@@ -466,7 +469,7 @@ class World:
         if ended_count == 0:
             return self._batch(rewards, obs, seen)
         ended, terminal_obs, terminal_rewards, outcomes = _close_trials(
-            ended_count, self._outcomes, self._rewards, rewards, self._sense_args(self._all)[1:],
+            ended_count, self._outcomes, self._rewards, rewards, self._sense_state(),
             self.spec.observation_size, self.agent_count, self.starts, self.goals, self.shortest,
             self.travelled, self.trial_steps, self._trial_buffer,
         )  # fmt: skip
@@ -537,11 +540,12 @@ class World:
         return obs, seen
 
     def _sense_into(self, agents: np.ndarray, obs: np.ndarray, seen: np.ndarray) -> None:
-        _sense(*self._sense_args(agents), obs, seen)
+        _sense(agents, *self._sense_state(), obs, seen)
 
-    def _sense_args(self, agents: np.ndarray) -> tuple:
+    def _sense_state(self) -> tuple:
+        """What `_sense` reads besides the agents it observes (its arguments 2 to 12)."""
         return (
-            agents, self.positions, self.headings, self._ray_basis, self._static_arrays, self.goals,
+            self.positions, self.headings, self._ray_basis, self._static_arrays, self.goals,
             self.waypoints, self.waypoint_count, self.waypoint_next, self.velocity, self._sense_params,
             self.config.observation == "default",
         )  # fmt: skip
