@@ -62,20 +62,18 @@ def install_trials(
     offsets: np.ndarray,
     lengths: np.ndarray,
     arrival_radius: float,
-    positions: np.ndarray,
-    agent_headings: np.ndarray,
-    trial_starts: np.ndarray,
-    trial_goals: np.ndarray,
-    shortest: np.ndarray,
-    travelled: np.ndarray,
-    trial_steps: np.ndarray,
-    velocity: np.ndarray,
-    deviated: np.ndarray,
-    paths: np.ndarray,
-    path_count: np.ndarray,
-    path_next: np.ndarray,
+    state: tuple,
 ) -> None:
-    """Write fresh trials (start, goal, heading, path, zeroed counters) for ``agents``."""
+    """Write fresh trials (start, goal, heading, path, zeroed counters) for ``agents``.
+
+    ``state`` is the World's per-agent trial state, `World._trial_state()`: positions,
+    headings, trial starts, goals, shortest lengths, distances travelled, trial steps,
+    velocities, deviated flags, waypoints, waypoint counts, next waypoints.
+    """
+    (
+        positions, agent_headings, trial_starts, trial_goals, shortest, travelled, trial_steps,
+        velocity, deviated, paths, path_count, path_next,
+    ) = state  # fmt: skip
     for k in range(agents.shape[0]):
         a, i = agents[k], rows[k]
         positions[a] = starts[i]
@@ -108,18 +106,7 @@ def start_trials_from_pools(
     min_trip: float,
     arrival_radius: float,
     planner: tuple,
-    positions: np.ndarray,
-    headings: np.ndarray,
-    trial_starts: np.ndarray,
-    trial_goals: np.ndarray,
-    shortest: np.ndarray,
-    travelled: np.ndarray,
-    trial_steps: np.ndarray,
-    velocity: np.ndarray,
-    deviated: np.ndarray,
-    waypoints: np.ndarray,
-    waypoint_count: np.ndarray,
-    waypoint_next: np.ndarray,
+    state: tuple,
 ) -> tuple[int, int, int]:
     """Start a trial for ``agents[first_row:]`` (flat ids of one world, slot = id - base).
 
@@ -128,7 +115,9 @@ def start_trials_from_pools(
     ``(DONE, k, 0)``, or ``(POOL_EMPTY, row, 0)`` when the pool of ``pairs[row]`` ran
     dry, or ``(PATH_TOO_LONG, row, waypoints_needed)`` when a path does not fit the
     waypoint buffer; then the caller refills or grows and calls again from ``row``.
+    ``state`` is as for `install_trials`.
     """
+    waypoints = state[9]
     n = world_positions.shape[0]
     base = agents[0] - (agents[0] % n)
     start, goal, heading = np.empty((1, 2)), np.empty((1, 2)), np.empty(1)
@@ -163,11 +152,7 @@ def start_trials_from_pools(
                 return PATH_TOO_LONG, row, count
             pool_next[p] = c + 1
             heading[0] = np.arctan2(goal[0, 1] - sy, goal[0, 0] - sx)
-            install_trials(
-                agent, first, start, goal, heading, path, offsets, lengths, arrival_radius,
-                positions, headings, trial_starts, trial_goals, shortest, travelled, trial_steps,
-                velocity, deviated, waypoints, waypoint_count, waypoint_next,
-            )  # fmt: skip
+            install_trials(agent, first, start, goal, heading, path, offsets, lengths, arrival_radius, state)
             pending[slot] = False
             placed = True
     return DONE, agents.shape[0], 0

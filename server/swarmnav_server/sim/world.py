@@ -32,7 +32,7 @@ from .kinematics import ACTION_COUNT, ACTION_NAMES, NAVIGATE, apply_actions
 from .layout import Layout
 from .metrics import TRIAL_DTYPE, Outcome
 from .navmesh import NavMesh
-from .observation import ObservationField, encode_observations, observation_layout
+from .observation import ObservationField, encode_observations, observation_layout, observation_size
 from .scenario import Scenario
 from .sensors import _cast_rays, ray_basis
 from .spatial import StaticIndex
@@ -353,7 +353,7 @@ class World:
             world_count=self.world_count,
             agent_count=self.agent_count,
             observation_fields=fields,
-            observation_size=fields[-1].offset + fields[-1].size,
+            observation_size=observation_size(self.config),
             action_names=ACTION_NAMES,
         )
         total = self.world_count * self.agent_count
@@ -579,9 +579,7 @@ class World:
             code, row, needed = start_trials_from_pools(
                 agents, pairs, row, pools.starts, pools.goals, pools.length, pools.next,
                 self.positions[world], pending, spawner.separation**2, cfg.min_trip_length,
-                cfg.arrival_radius, self._navmeshes[world].planner_arrays, self._pos, self._head,
-                self.starts, self.goals, self.shortest, self.travelled, self.trial_steps,
-                self.velocity, self._deviated, self.waypoints, self.waypoint_count, self.waypoint_next,
+                cfg.arrival_radius, self._navmeshes[world].planner_arrays, self._trial_state(),
             )  # fmt: skip
             if code == DONE:
                 return slots[:0]
@@ -633,9 +631,16 @@ class World:
             self._grow_waypoints(int(np.diff(offsets).max()))
         install_trials(
             agents, rows, starts, goals, headings, waypoints, offsets, lengths,
-            self.config.arrival_radius, self._pos, self._head, self.starts, self.goals, self.shortest,
-            self.travelled, self.trial_steps, self.velocity, self._deviated, self.waypoints,
-            self.waypoint_count, self.waypoint_next,
+            self.config.arrival_radius, self._trial_state(),
+        )  # fmt: skip
+
+    def _trial_state(self) -> tuple:
+        """The per-agent trial arrays `trials.install_trials` writes (rebuilt per call:
+        the waypoint buffer is replaced when it grows)."""
+        return (
+            self._pos, self._head, self.starts, self.goals, self.shortest, self.travelled,
+            self.trial_steps, self.velocity, self._deviated, self.waypoints, self.waypoint_count,
+            self.waypoint_next,
         )  # fmt: skip
 
     def _replan(self, agents: np.ndarray) -> None:
