@@ -6,7 +6,9 @@ so the echo moves the same bytes as a Step without any simulator or protobuf wor
 
 from __future__ import annotations
 
+import argparse
 import queue
+import sys
 import time
 from collections.abc import Iterator
 from concurrent import futures
@@ -86,9 +88,6 @@ def _stream_rate(call: grpc.StreamStreamMultiCallable, payload: bytes, seconds: 
 
 def main(argv: list[str] | None = None) -> int:
     """Serve an echo with a fixed reply size; print the address, run until stdin closes."""
-    import argparse
-    import sys
-
     parser = argparse.ArgumentParser(description="bare gRPC echo for swarmnav-bench")
     parser.add_argument("--reply-size", type=int, required=True)
     args = parser.parse_args(argv)
