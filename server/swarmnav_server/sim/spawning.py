@@ -100,6 +100,11 @@ class Spawner:
         """Number of (start region, goal region) pairs; 0 for the circle rule."""
         return 0 if self._circle is not None else len(self._pair_areas)
 
+    @property
+    def slot_pairs(self) -> np.ndarray | None:
+        """(N,) int64 region pair of each slot; None when `pairs_for` draws them at random."""
+        return None if self._circle is not None else self._slot_pair
+
     def pairs_for(self, rng: np.random.Generator, slots: np.ndarray) -> np.ndarray:
         """The region pair each of ``slots`` draws from (random for opposite edges)."""
         if self._slot_pair is None:

@@ -43,6 +43,8 @@ _MAX_SPAWN_ROUNDS = 100
 _TIMEOUT = np.int8(Outcome.TIMEOUT)
 _POOLED_SLOTS = 16  # re-initialisations of at most this many agents of a world use the pools
 _MAX_REFILLS = 4  # pool refills one such call may make before the general path takes over
+INVALID_ACTIONS, REPLAN = -1, -2  # `_step_kernel` codes: it changed nothing
+NOT_RESTARTED = -1  # `_step_kernel` status: the ended trials wait for the caller
 
 
 @dataclass(frozen=True)
@@ -195,12 +197,68 @@ def _sense(
 
 
 @nb.njit(cache=True)
-def _step_and_sense(
-    advance: tuple, agents: np.ndarray, sense: tuple, observations: np.ndarray, seen: np.ndarray
-) -> int:
-    """`_advance`, then, when no trial ended, the `_sense` of ``agents`` in the same call."""
-    ended = _advance(*advance)
+def _step_kernel(trial_state: tuple, step_state: tuple, restart: tuple, status: np.ndarray) -> int:
+    """One whole step in one compiled call, when it can; returns trials ended.
+
+    ``trial_state`` is `World._trial_state()`, ``step_state`` `World._step_state(...)`
+    and ``restart`` `World._restart_state()`. First the actions are checked, changing
+    nothing: `INVALID_ACTIONS` when one is out of range (or a0 while masked), `REPLAN`
+    when a deviated agent chose a0 (the caller replans it and calls again). Then
+    `_advance` and the step's rewards. When no trial ended, every agent is observed.
+    Else `_close_trials`, then, for one world whose slots have fixed region pairs and
+    at most `_POOLED_SLOTS` ended agents, `trials.start_trials_from_pools` and, once it
+    is DONE, every agent is observed. ``status`` gets that call's (code, row, needed),
+    or `NOT_RESTARTED` when it was not made: the caller finishes the step.
+    """
+    (
+        pos, head, starts, goals, shortest, travelled, trial_steps, velocity, deviated,
+        waypoints, waypoint_count, waypoint_next,
+    ) = trial_state  # fmt: skip
+    (
+        positions, headings, actions, previous, moved, step_rewards, outcomes, static, advance_params,
+        max_steps, mask_a0, agents, basis, sense_params, with_goal, observations, seen, rewards,
+        close_buffers,
+    ) = step_state  # fmt: skip
+    replan = False
+    for a in range(actions.shape[0]):
+        act = actions[a]
+        if act < 0 or act >= ACTION_COUNT or (mask_a0 and act == NAVIGATE):
+            return INVALID_ACTIONS
+        replan |= deviated[a] and act == NAVIGATE
+    if replan:
+        return REPLAN
+    ended = _advance(
+        positions, previous, headings, actions, waypoints, waypoint_count, waypoint_next, moved,
+        velocity, deviated, goals, trial_steps, travelled, static, advance_params, max_steps,
+        step_rewards, outcomes,
+    )  # fmt: skip
+    rewards[:] = step_rewards
+    sense = (
+        positions, headings, basis, static, goals, waypoints, waypoint_count, waypoint_next, velocity,
+        sense_params, with_goal,
+    )  # fmt: skip
     if ended == 0:
+        _sense(agents, *sense, observations, seen)
+        return 0
+    _close_trials(
+        ended, outcomes, step_rewards, rewards, sense, positions.shape[1], starts, goals, shortest,
+        travelled, trial_steps, *close_buffers,
+    )  # fmt: skip
+    status[0] = NOT_RESTARTED
+    (
+        slot_pairs, pool_starts, pool_goals, pool_length, pool_next, pending, separation2, min_trip,
+        arrival, planner,
+    ) = restart  # fmt: skip
+    if slot_pairs.shape[0] == 0 or ended > _POOLED_SLOTS:
+        return ended
+    ids = close_buffers[1][:ended]
+    for a in ids:
+        pending[a] = True
+    status[0], status[1], status[2] = start_trials_from_pools(
+        ids, slot_pairs[ids], 0, pool_starts, pool_goals, pool_length, pool_next, positions[0], pending,
+        separation2, min_trip, arrival, planner, trial_state,
+    )  # fmt: skip
+    if status[0] == DONE:
         _sense(agents, *sense, observations, seen)
     return ended
 
@@ -212,7 +270,6 @@ def _close_trials(
     step_rewards: np.ndarray,
     rewards: np.ndarray,
     sense: tuple,
-    observation_size: int,
     agent_count: int,
     starts: np.ndarray,
     goals: np.ndarray,
@@ -220,28 +277,41 @@ def _close_trials(
     travelled: np.ndarray,
     trial_steps: np.ndarray,
     trials: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Step 6's first half for the ``count`` ended agents (compiled): their ids, final
-    observations, last rewards and outcomes; their records into ``trials[:count]``; and
-    a zero reward for the new trial in ``rewards``."""
-    ended = np.empty(count, dtype=np.int64)
+    ended: np.ndarray,
+    final_observations: np.ndarray,
+    final_seen: np.ndarray,
+    last_rewards: np.ndarray,
+    last_outcomes: np.ndarray,
+) -> None:
+    """Step 6's first half for the ``count`` ended agents (compiled), into the first
+    ``count`` rows of the buffers: their ids (``ended``), final observations, last
+    rewards and outcomes, and trial records (``trials``); the new trial's zero reward
+    into ``rewards``."""
     k = 0
     for a in range(outcomes.shape[0]):
         if outcomes[a] != 0:
             ended[k] = a
             k += 1
-    observations = np.empty((count, observation_size), dtype=np.float32)
-    seen = np.empty(count, dtype=np.int32)
-    _sense(ended, *sense, observations, seen)
-    _fill_records(trials, ended, agent_count, starts, goals, shortest, travelled, trial_steps, outcomes)
-    last_rewards = np.empty(count, dtype=np.float32)
-    last_outcomes = np.empty(count, dtype=np.int8)
+    ids = ended[:count]
+    _sense(ids, *sense, final_observations, final_seen)
+    _fill_records(trials, ids, agent_count, starts, goals, shortest, travelled, trial_steps, outcomes)
     for i in range(count):
-        a = ended[i]
+        a = ids[i]
         last_rewards[i] = step_rewards[a]
         last_outcomes[i] = outcomes[a]
         rewards[a] = 0.0
-    return ended, observations, last_rewards, last_outcomes
+
+
+@nb.njit(cache=True)
+def _start_trials_and_sense(
+    pool_call: tuple, agents: np.ndarray, sense: tuple, observations: np.ndarray, seen: np.ndarray
+) -> tuple[int, int, int]:
+    """`trials.start_trials_from_pools(*pool_call)`, then, once it is DONE, the `_sense`
+    of ``agents`` in the same call."""
+    code, row, needed = start_trials_from_pools(*pool_call)
+    if code == DONE:
+        _sense(agents, *sense, observations, seen)
+    return code, row, needed
 
 
 @nb.njit(cache=True)
@@ -378,7 +448,18 @@ class World:
             interrupted=_frozen(np.zeros(0, dtype=bool)),
             trials=_frozen(np.zeros(0, dtype=TRIAL_DTYPE)),
         )
-        self._trial_buffer = np.empty(total, dtype=TRIAL_DTYPE)
+        # The first k rows of these hold the k ended trials of a step (`_close_trials`):
+        # records, ids, final observations, final seen counts, last rewards, outcomes.
+        self._close_buffers = (
+            np.empty(total, dtype=TRIAL_DTYPE),
+            np.empty(total, dtype=np.int64),
+            np.empty((total, self.spec.observation_size), dtype=np.float32),
+            np.empty(total, dtype=np.int32),
+            np.empty(total, dtype=np.float32),
+            np.empty(total, dtype=np.int8),
+        )
+        self._pending = np.zeros(self.agent_count, dtype=bool)  # `start_trials_from_pools`
+        self._restart_status = np.zeros(3, dtype=np.int64)
         self._ready = False
 
     # ----------------------------------------------------------------- life cycle
@@ -408,6 +489,16 @@ class World:
             self._spawners.append(Spawner(self.scenario, layout, cfg, n))
             self._pools.append(CandidatePools.empty(self._spawners[-1].pair_count))
         self.arena_size = self.layouts[0].size
+        self._separation2 = [spawner.separation**2 for spawner in self._spawners]
+        self._planners = [navmesh.planner_arrays for navmesh in self._navmeshes]
+        spawner, pools = self._spawners[0], self._pools[0]
+        slot_pairs = spawner.slot_pairs
+        if w_count > 1 or not spawner.pair_count or slot_pairs is None:
+            slot_pairs = np.zeros(0, dtype=np.int64)  # the step kernel leaves restarts to Python
+        self._restart_state = (
+            slot_pairs, pools.starts, pools.goals, pools.length, pools.next, self._pending,
+            self._separation2[0], cfg.min_trip_length, cfg.arrival_radius, self._planners[0],
+        )  # fmt: skip
         static = StaticIndex.build(
             [layout.segments() for layout in self.layouts],
             np.array([layout.half_size for layout in self.layouts]),
@@ -445,46 +536,49 @@ class World:
         """Advance every world by one step; ``actions`` holds one int per agent id."""
         if not self._ready:
             raise RuntimeError("step() called before reset()")
-        acts = self._check_actions(actions)
-        if self._deviated.any():
-            replan = np.flatnonzero(self._deviated & (acts == NAVIGATE))
-            if replan.size:
-                self._replan(replan)
+        acts = self._as_actions(actions)
         total = len(self._all)
         obs = np.empty((total, self.spec.observation_size), dtype=np.float32)
         seen = np.empty(total, dtype=np.int32)
-        ended_count = _step_and_sense(
-            (
-                self.positions, self._previous, self.headings, acts, self.waypoints,
-                self.waypoint_count, self.waypoint_next, self._moved, self.velocity, self._deviated,
-                self.goals, self.trial_steps, self.travelled, self._static_arrays,
-                self._advance_params, self.config.max_trial_steps, self._rewards, self._outcomes,
-            ),
-            self._all,
-            self._sense_state(),
-            obs,
-            seen,
-        )  # fmt: skip
-        rewards = self._rewards.copy()
+        rewards = np.empty(total, dtype=np.float32)
+        status = self._restart_status
+        while True:
+            ended_count = _step_kernel(
+                self._trial_state(), self._step_state(acts, obs, seen, rewards), self._restart_state, status
+            )
+            if ended_count == INVALID_ACTIONS:
+                raise self._action_error(acts)
+            if ended_count != REPLAN:
+                break
+            self._replan(np.flatnonzero(self._deviated & (acts == NAVIGATE)))
         if ended_count == 0:
             return self._batch(rewards, obs, seen)
-        ended, terminal_obs, terminal_rewards, outcomes = _close_trials(
-            ended_count, self._outcomes, self._rewards, rewards, self._sense_state(),
-            self.spec.observation_size, self.agent_count, self.starts, self.goals, self.shortest,
-            self.travelled, self.trial_steps, self._trial_buffer,
+        records, ids, final_obs, _, last_rewards, last_outcomes = self._close_buffers
+        ended = ids[:ended_count]
+        outcomes = last_outcomes[:ended_count].copy()
+        terminal = (
+            ended.astype(np.int32), final_obs[:ended_count].copy(), last_rewards[:ended_count].copy(),
+            outcomes, outcomes == _TIMEOUT, records[:ended_count].copy(),
         )  # fmt: skip
-        trials = self._trial_buffer[:ended_count].copy()
-        if self.world_count == 1:
-            self._start_trials(0, ended)
+        if status[0] == DONE:  # the kernel restarted the trials and observed every agent
+            sensed = True
+        elif status[0] != NOT_RESTARTED:  # it stopped halfway: resume from its row
+            first = (int(status[0]), int(status[1]), int(status[2]))
+            left = self._start_pooled_trials(0, ended, (obs, seen), first)
+            if left.size:
+                self._start_sampled_trials(0, left)
+            sensed = left.size == 0
+        elif self.world_count == 1:
+            sensed = self._start_trials(0, ended, (obs, seen))
         else:
             worlds = ended // self.agent_count
-            for w in np.unique(worlds):
-                self._start_trials(int(w), ended[worlds == w] % self.agent_count)
-        self._sense_into(self._all, obs, seen)
-        return StepBatch(
-            self._ids, obs, rewards, self._action_mask, ended.astype(np.int32), terminal_obs,
-            terminal_rewards, outcomes, outcomes == _TIMEOUT, trials, seen,
-        )  # fmt: skip
+            chosen = np.unique(worlds)
+            for w in chosen:
+                out = (obs, seen) if w == chosen[-1] else None
+                sensed = self._start_trials(int(w), ended[worlds == w] % self.agent_count, out)
+        if not sensed:
+            self._sense_into(self._all, obs, seen)
+        return StepBatch(self._ids, obs, rewards, self._action_mask, *terminal, seen)
 
     def place(
         self, agent_id: int, position: np.ndarray, goal: np.ndarray, heading: float | None = None
@@ -515,22 +609,23 @@ class World:
 
     # ----------------------------------------------------------------- internals
 
-    def _check_actions(self, actions: np.ndarray) -> np.ndarray:
+    def _as_actions(self, actions: np.ndarray) -> np.ndarray:
+        """``actions`` as flat int64 ids; their values are checked by `_step_kernel`."""
         acts = np.asarray(actions)
         total = self.world_count * self.agent_count
         if acts.shape not in ((total,), (self.world_count, self.agent_count)):
             raise ValueError(f"actions: expected shape ({total},), got {acts.shape}")
         if acts.dtype.kind not in "iu":
             raise ValueError(f"actions: expected an integer dtype, got {acts.dtype}")
-        acts = acts.reshape(total).astype(np.int64, copy=False)
-        low, high = acts.min(), acts.max()
-        if low < 0 or high >= ACTION_COUNT:
-            bad = int(np.flatnonzero((acts < 0) | (acts >= ACTION_COUNT))[0])
-            raise ValueError(f"actions[{bad}]: {acts[bad]} is not in [0, {ACTION_COUNT})")
-        if self.config.mask_a0 and low == NAVIGATE:
-            bad = int(np.flatnonzero(acts == NAVIGATE)[0])
-            raise ValueError(f"actions[{bad}]: action 0 (navigate) is masked in this world")
-        return acts
+        return acts.reshape(total).astype(np.int64, copy=False)
+
+    def _action_error(self, acts: np.ndarray) -> ValueError:
+        """The error for the first action `_step_kernel` rejected."""
+        bad = np.flatnonzero((acts < 0) | (acts >= ACTION_COUNT))
+        if bad.size:
+            return ValueError(f"actions[{bad[0]}]: {acts[bad[0]]} is not in [0, {ACTION_COUNT})")
+        bad = int(np.flatnonzero(acts == NAVIGATE)[0])
+        return ValueError(f"actions[{bad}]: action 0 (navigate) is masked in this world")
 
     def _observe(self, agents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Observations of ``agents`` (int64 ids) and the agents each one's rays hit."""
@@ -541,6 +636,18 @@ class World:
 
     def _sense_into(self, agents: np.ndarray, obs: np.ndarray, seen: np.ndarray) -> None:
         _sense(agents, *self._sense_state(), obs, seen)
+
+    def _step_state(
+        self, actions: np.ndarray, obs: np.ndarray, seen: np.ndarray, rewards: np.ndarray
+    ) -> tuple:
+        """What `_step_kernel` reads and writes besides the trial state."""
+        cfg = self.config
+        return (
+            self.positions, self.headings, actions, self._previous, self._moved, self._rewards,
+            self._outcomes, self._static_arrays, self._advance_params, cfg.max_trial_steps, cfg.mask_a0,
+            self._all, self._ray_basis, self._sense_params, cfg.observation == "default", obs, seen,
+            rewards, self._close_buffers,
+        )  # fmt: skip
 
     def _sense_state(self) -> tuple:
         """What `_sense` reads besides the agents it observes (its arguments 2 to 12)."""
@@ -558,37 +665,74 @@ class World:
             e.interrupted, e.trials, seen,
         )  # fmt: skip
 
-    def _start_trials(self, world: int, slots: np.ndarray) -> None:
-        """Fresh start, goal and path for ``slots`` of ``world`` (re-initialisation)."""
+    def _start_trials(
+        self, world: int, slots: np.ndarray, sense_into: tuple[np.ndarray, np.ndarray] | None = None
+    ) -> bool:
+        """Fresh start, goal and path for ``slots`` of ``world`` (re-initialisation).
+
+        With ``sense_into`` = (observations, seen), the compiled path may also observe
+        every agent into those arrays once the trials start; returns whether it did.
+        """
         spawner = self._spawners[world]
         if spawner.pair_count and len(slots) <= _POOLED_SLOTS:
-            slots = self._start_pooled_trials(world, np.asarray(slots, dtype=np.int64))
+            slots = self._start_pooled_trials(world, np.asarray(slots, dtype=np.int64), sense_into)
             if slots.size == 0:
-                return
+                return sense_into is not None
         self._start_sampled_trials(world, slots)
+        return False
 
-    def _start_pooled_trials(self, world: int, slots: np.ndarray) -> np.ndarray:
-        """The compiled path (`trials`); returns the slots it could not place."""
-        n, cfg = self.agent_count, self.config
-        spawner, pools = self._spawners[world], self._pools[world]
+    def _start_pooled_trials(
+        self,
+        world: int,
+        slots: np.ndarray,
+        sense_into: tuple[np.ndarray, np.ndarray] | None,
+        first: tuple[int, int, int] | None = None,
+    ) -> np.ndarray:
+        """The compiled path (`trials`); returns the slots it could not place.
+
+        ``first``: the (code, row, needed) of a call the step kernel already made for
+        these slots (it marked them pending); the loop resumes from there.
+        """
+        n = self.agent_count
+        spawner, pools, pending = self._spawners[world], self._pools[world], self._pending
         pairs = spawner.pairs_for(self._rng, slots)
-        pending = np.zeros(n, dtype=bool)
-        pending[slots] = True
-        agents, row, refills = world * n + slots, 0, 0
-        while True:
-            code, row, needed = start_trials_from_pools(
-                agents, pairs, row, pools.starts, pools.goals, pools.length, pools.next,
-                self.positions[world], pending, spawner.separation**2, cfg.min_trip_length,
-                cfg.arrival_radius, self._navmeshes[world].planner_arrays, self._trial_state(),
-            )  # fmt: skip
-            if code == DONE:
-                return slots[:0]
+        agents, refills = slots + world * n if world else slots, 0
+        if first is None:
+            pending[slots] = True
+            code, row, needed = self._pooled_call(world, agents, pairs, 0, sense_into)
+        else:
+            code, row, needed = first
+        while code != DONE:
             if code == POOL_EMPTY:
                 refills += 1
                 if refills > _MAX_REFILLS or pools.refill(spawner, self._rng, int(pairs[row])) == 0:
-                    return np.flatnonzero(pending)
+                    left = np.flatnonzero(pending)
+                    pending[:] = False
+                    return left
             else:
                 self._grow_waypoints(needed)
+            code, row, needed = self._pooled_call(world, agents, pairs, row, sense_into)
+        return slots[:0]
+
+    def _pooled_call(
+        self,
+        world: int,
+        agents: np.ndarray,
+        pairs: np.ndarray,
+        row: int,
+        sense_into: tuple[np.ndarray, np.ndarray] | None,
+    ) -> tuple[int, int, int]:
+        """One `start_trials_from_pools` call from ``row``, observing every agent after it
+        when it is DONE and ``sense_into`` is given."""
+        pools, cfg = self._pools[world], self.config
+        pool_call = (
+            agents, pairs, row, pools.starts, pools.goals, pools.length, pools.next,
+            self.positions[world], self._pending, self._separation2[world], cfg.min_trip_length,
+            cfg.arrival_radius, self._planners[world], self._trial_state(),
+        )  # fmt: skip
+        if sense_into is None:
+            return start_trials_from_pools(*pool_call)
+        return _start_trials_and_sense(pool_call, self._all, self._sense_state(), *sense_into)
 
     def _start_sampled_trials(self, world: int, slots: np.ndarray) -> None:
         """The general path: `Spawner.sample`, then plan, until every slot has a trial."""
