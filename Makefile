@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 NODE_STAMP := node_modules/.installed-stamp
-EXTRAS := server,gymnasium,pettingzoo,dev
+EXTRAS := server,gymnasium,pettingzoo,trainer,dev
 
 .PHONY: install test lint proto bench clean
 

@@ -7,7 +7,7 @@ import json
 import sys
 
 from ..sim.policies import POLICY_NAMES
-from .eval import resolve_scenario
+from .scenarios import resolve_scenario
 
 
 def parser() -> argparse.ArgumentParser:
@@ -28,6 +28,12 @@ def parser() -> argparse.ArgumentParser:
     grpc.add_argument("--wide-worlds", type=int, default=16, help="W compared against --worlds")
     grpc.add_argument("--seconds", type=float, default=2.0, help="time spent per measurement")
     grpc.add_argument("--json", action="store_true", help="print one JSON object")
+    train = sub.add_parser("train", help="trainer agent-steps/s, collection + PPO updates (needs torch)")
+    train.add_argument("--config", default=None, help="trainer YAML config (default: the paper's)")
+    train.add_argument("--env", action="append", default=[], metavar="HOST:PORT",
+                       help="servers to collect from (default: a local one)")
+    train.add_argument("--updates", type=int, default=20, help="updates measured, after 3 of warm-up")
+    train.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
 
@@ -72,6 +78,12 @@ def main(argv: list[str] | None = None) -> int:
 
         result = grpc.run(args.agents, args.worlds, args.wide_worlds, args.seconds)
         print(json.dumps(result) if args.json else grpc.report(result))
+    elif args.command == "train":
+        from swarmnav_trainer.bench import measure_training, report
+        from swarmnav_trainer.config import load_config
+
+        result = measure_training(load_config(args.config), args.env, args.updates)
+        print(json.dumps(result) if args.json else report(result))
     return 0
 
 

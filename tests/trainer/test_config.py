@@ -1,0 +1,50 @@
+"""Typed configs: YAML files, command-line overrides, errors that name the key."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from swarmnav_trainer.cli import train as train_cli
+from swarmnav_trainer.config import ConfigError, TrainConfig, load_config, overrides_from_args
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_the_default_config_file_is_the_papers_table_1():
+    config = load_config(ROOT / "configs" / "basic.yaml")
+    assert config == TrainConfig()  # the dataclass defaults are Table 1
+    assert (config.ppo.gamma, config.ppo.gae_lambda, config.ppo.clip) == (0.99, 0.95, 0.1)
+    assert (config.model.hidden_units, config.model.layers) == (256, 4)
+    assert (config.ppo.learning_rate, config.ppo.batch_size, config.ppo.buffer_size) == (3e-4, 2048, 2048)
+
+
+def test_command_line_overrides_apply_on_top_of_the_file():
+    args = train_cli.parser().parse_args(
+        ["--ppo.learning_rate", "1e-4", "--run.method", "pure_rl", "--env.world", "{max_trial_steps: 500}"]
+    )
+    config = load_config(ROOT / "configs" / "basic.yaml", overrides_from_args(args))
+    assert config.ppo.learning_rate == 1e-4 and config.run.method == "pure_rl"
+    assert config.env.world == {"max_trial_steps": 500}
+
+
+@pytest.mark.parametrize(
+    ("values", "message"),
+    [
+        ({"ppo": {"learnin_rate": 1}}, "ppo.learnin_rate: unknown key"),
+        ({"trainer": {}}, "unknown section 'trainer'"),
+        ({"ppo": {"gamma": "high"}}, "ppo.gamma: expected a number"),
+        ({"model": {"layers": 0}}, "model.layers: must be >= 1"),
+        ({"run": {"method": "pure"}}, "run.method: must be one of"),
+        ({"ppo": {"batch_size": 4096}}, "ppo.batch_size: must be <= ppo.buffer_size"),
+        ({"env": {"agents": 2.5}}, "env.agents: expected an integer"),
+    ],
+)
+def test_bad_values_name_the_key(values, message):
+    with pytest.raises(ConfigError, match=message):
+        TrainConfig.from_dict(values)
+
+
+def test_a_missing_config_file_is_reported(tmp_path, capsys):
+    assert train_cli.main(["--config", str(tmp_path / "nope.yaml"), "--run-dir", str(tmp_path)]) == 2
+    assert "cannot read" in capsys.readouterr().err

@@ -1,0 +1,62 @@
+"""`swarmnav-eval`: built-in policies and checkpoints through the paper's protocol."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from swarmnav_trainer.cli import eval as eval_cli
+from swarmnav_trainer.train import CHECKPOINT_NAME, train
+from trainer_configs import tiny_config
+
+
+def test_eval_prints_the_papers_table(capsys):
+    args = ["--policy", "navigate", "--scenario", "basic", "--agents", "10,20", "--trials", "30"]
+    assert eval_cli.main(args) == 0
+    out = capsys.readouterr().out
+    assert "| N | trials | success rate | collision rate |" in out
+    rows = [line for line in out.splitlines() if line.startswith("| 10 ") or line.startswith("| 20 ")]
+    assert len(rows) == 2 and all("| 30 |" in row for row in rows)
+
+
+def test_eval_json_holds_every_figure(capsys):
+    eval_cli.main(["--policy", "random", "--scenario", "circle_transport", "--trials", "20", "--json"])
+    result = json.loads(capsys.readouterr().out)
+    (row,) = result["results"]
+    assert row["agents"] == 20 and row["trials"] == 20
+    total = row["success_rate"] + row["collision_rate"] + row["timeout_rate"]
+    assert total == pytest.approx(1.0)
+
+
+def test_eval_refuses_a_bad_agent_list():
+    with pytest.raises(SystemExit):
+        eval_cli.main(["--agents", "40,x"])
+
+
+def test_eval_refuses_a_file_that_is_not_a_checkpoint(tmp_path, capsys):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    assert eval_cli.main(["--checkpoint", str(bad)]) == 2
+    assert "is not a swarmnav checkpoint" in capsys.readouterr().err
+
+
+def test_a_trained_checkpoint_writes_the_table_and_figures(server_address, tmp_path, capsys):
+    train(tiny_config(), tmp_path / "run", [server_address], progress=False, max_updates=3)
+    out = tmp_path / "eval"
+    args = [
+        "--checkpoint",
+        str(tmp_path / "run" / CHECKPOINT_NAME),
+        "--agents",
+        "4,8",
+        "--trials",
+        "10",
+        "--out",
+        str(out),
+        "--json",
+    ]
+    assert eval_cli.main(args) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert [r["agents"] for r in result["results"]] == [4, 8]
+    assert all(r["trials"] == 10 for r in result["results"])
+    for name in ("results.csv", "results.json", "trajectories.png", "crowdedness.png", "learning_curve.png"):
+        assert (out / name).stat().st_size > 0, name

@@ -1,0 +1,69 @@
+"""End-to-end training over real gRPC: reward rises, resume is exact, the bench runs."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from swarmnav_server.cli import bench
+from swarmnav_trainer.checkpoint import read_checkpoint
+from swarmnav_trainer.reporting import PROGRESS_NAME, read_progress
+from swarmnav_trainer.train import CHECKPOINT_NAME, CONFIG_NAME, train
+from trainer_configs import tiny_config
+
+
+def test_reward_rises_when_collecting_from_two_servers(make_server, tmp_path):
+    addresses = [make_server().address, make_server().address]
+    config = tiny_config(total_steps=30 * 528)
+    config.env.sessions = 1
+    result = train(config, tmp_path, addresses, progress=False)
+    rows = read_progress(tmp_path / PROGRESS_NAME)
+    assert result.updates == len(rows) and result.agent_steps >= config.run.total_steps
+    first = np.mean([r["charts/step_reward"] for r in rows[:3]])
+    last = np.mean([r["charts/step_reward"] for r in rows[-3:]])
+    assert last > first + 0.002, (first, last)
+    success = [r["charts/success_rate"] for r in rows]
+    assert np.nanmean(success[-3:]) > np.nanmean(success[:3])
+    assert (tmp_path / CONFIG_NAME).exists() and (tmp_path / CHECKPOINT_NAME).exists()
+    assert list((tmp_path / "tb").iterdir()), "TensorBoard event file"
+
+
+def test_resume_continues_exactly(server_address, tmp_path):
+    straight, stopped = tmp_path / "straight", tmp_path / "stopped"
+    config = tiny_config(checkpoint_every=2)
+    train(config, straight, [server_address], progress=False, max_updates=4)
+    train(config, stopped, [server_address], progress=False, max_updates=2)
+    halfway = read_checkpoint(stopped / CHECKPOINT_NAME)
+    assert halfway["update"] == 2
+    train(config, stopped, [server_address], resume=True, progress=False, max_updates=2)
+    a, b = read_checkpoint(straight / CHECKPOINT_NAME), read_checkpoint(stopped / CHECKPOINT_NAME)
+    assert a["update"] == b["update"] == 4 and a["agent_steps"] == b["agent_steps"]
+    for name, tensor in a["model"].items():
+        assert torch.equal(tensor, b["model"][name]), name
+    assert torch.equal(a["generator"], b["generator"])
+    assert [r["charts/step_reward"] for r in a["progress"]] == [
+        r["charts/step_reward"] for r in b["progress"]
+    ]
+
+
+def test_resume_without_a_checkpoint_names_the_file(server_address, tmp_path):
+    with pytest.raises(ValueError, match="no such file"):
+        train(tiny_config(), tmp_path, [server_address], resume=True, progress=False)
+
+
+def test_pure_rl_never_chooses_a0(server_address, tmp_path):
+    config = tiny_config(method="pure_rl")
+    train(config, tmp_path, [server_address], progress=False, max_updates=1)
+    # the session had a0 masked: the trainer only sampled allowed actions, so training ran
+    assert read_checkpoint(tmp_path / CHECKPOINT_NAME)["config"]["run"]["method"] == "pure_rl"
+
+
+def test_bench_train_prints_one_json_object(tmp_path, capsys):
+    path = tmp_path / "tiny.yaml"
+    path.write_text(json.dumps(tiny_config().to_dict()), encoding="utf-8")
+    assert bench.main(["train", "--config", str(path), "--updates", "2", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["updates"] == 2 and result["agent_steps_per_s"] > 0
+    assert result["collect_agent_steps_per_s"] > result["agent_steps_per_s"]

@@ -1,0 +1,94 @@
+"""Checkpoints: everything a run needs to continue exactly, written atomically."""
+
+from __future__ import annotations
+
+import os
+import random
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from .config import TrainConfig
+from .model import ActorCritic
+
+FORMAT_VERSION = 1
+
+
+@dataclass
+class TrainState:
+    """The learner between two updates."""
+
+    model: ActorCritic
+    optimizer: torch.optim.Optimizer
+    generator: torch.Generator  # action sampling and minibatch shuffling
+    update: int = 0  # updates done
+    agent_steps: int = 0  # agent-steps collected
+
+
+def save_checkpoint(path: str | Path, state: TrainState, config: TrainConfig, extra: dict[str, Any]) -> None:
+    """Write to a temporary file beside ``path``, then rename it over ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = {
+        "format_version": FORMAT_VERSION,
+        "config": config.to_dict(),
+        "observation_size": state.model.observation_size,
+        "action_count": state.model.action_count,
+        "model": state.model.state_dict(),
+        "optimizer": state.optimizer.state_dict(),
+        "generator": state.generator.get_state(),
+        "torch_rng": torch.get_rng_state(),
+        "numpy_rng": np.random.get_state(),
+        "python_rng": random.getstate(),
+        "update": state.update,
+        "agent_steps": state.agent_steps,
+        **extra,
+    }
+    handle, temporary = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(handle, "wb") as file:
+            torch.save(payload, file)
+            file.flush()
+            os.fsync(file.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def read_checkpoint(path: str | Path) -> dict[str, Any]:
+    """The raw payload; raises ValueError naming the file when it is not a checkpoint."""
+    try:
+        payload = torch.load(Path(path), map_location="cpu", weights_only=False)
+    except FileNotFoundError:
+        raise ValueError(f"--checkpoint: no such file: {path}") from None
+    except Exception as error:  # torch raises many types for a corrupt file
+        raise ValueError(f"--checkpoint: {path} is not a swarmnav checkpoint ({error})") from None
+    if not isinstance(payload, dict) or payload.get("format_version") != FORMAT_VERSION:
+        raise ValueError(f"--checkpoint: {path} is not a swarmnav checkpoint of format {FORMAT_VERSION}")
+    return payload
+
+
+def load_model(payload: dict[str, Any]) -> tuple[ActorCritic, TrainConfig]:
+    """The trained model (eval mode) and the config it was trained with."""
+    config = TrainConfig.from_dict(payload["config"], "checkpoint config")
+    model = ActorCritic(payload["observation_size"], payload["action_count"], config.model)
+    model.load_state_dict(payload["model"])
+    model.eval()
+    return model, config
+
+
+def restore_state(payload: dict[str, Any], state: TrainState) -> None:
+    """Load weights, optimiser, RNGs and counters into ``state``."""
+    state.model.load_state_dict(payload["model"])
+    state.optimizer.load_state_dict(payload["optimizer"])
+    state.generator.set_state(payload["generator"])
+    torch.set_rng_state(payload["torch_rng"])
+    np.random.set_state(payload["numpy_rng"])
+    random.setstate(payload["python_rng"])
+    state.update = int(payload["update"])
+    state.agent_steps = int(payload["agent_steps"])

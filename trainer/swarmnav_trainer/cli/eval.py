@@ -1,0 +1,133 @@
+"""`swarmnav-eval`: run a checkpoint or a built-in policy in-process through the paper's
+test protocol and print its table (success rate, collision rate, EDP mean/std)."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+from swarmnav_server.cli.scenarios import resolve_scenario
+from swarmnav_server.sim.evaluation import EvaluationResult, evaluate, markdown_table
+from swarmnav_server.sim.policies import POLICY_NAMES
+from swarmnav_server.sim.world import World
+
+from ..policies import LoadedPolicy, builtin_policy, checkpoint_policy
+
+
+def agent_counts(text: str) -> list[int]:
+    try:
+        counts = [int(part) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--agents: expected integers like 40,80, got {text!r}") from None
+    if not counts or min(counts) < 1:
+        raise argparse.ArgumentTypeError(f"--agents: every count must be >= 1, got {text!r}")
+    return counts
+
+
+def positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text}")
+    return value
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="swarmnav-eval", description=__doc__)
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--checkpoint", help="a swarmnav-train checkpoint (needs the trainer extra: torch)")
+    which.add_argument("--policy", choices=POLICY_NAMES, help="a built-in policy (default navigate)")
+    p.add_argument("--scenario", default="basic", help="built-in name or a YAML file")
+    p.add_argument("--agents", type=agent_counts, default=None, help="N, or a list: 40,80,120")
+    p.add_argument("--trials", type=positive_int, default=2000, help="trials per N")
+    p.add_argument("--worlds", type=positive_int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-steps", type=positive_int, default=1_000_000, help="give up after this many steps")
+    p.add_argument(
+        "--sample", action="store_true", help="sample checkpoint actions instead of the most probable"
+    )
+    p.add_argument(
+        "--out", help="folder for results.csv/json and PNGs (trajectories, crowdedness, learning curve)"
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    return p
+
+
+def load_policy(args: argparse.Namespace) -> LoadedPolicy:
+    if args.checkpoint:
+        return checkpoint_policy(args.checkpoint, greedy=not args.sample, seed=args.seed)
+    return builtin_policy(args.policy or "navigate", args.seed)
+
+
+def result_rows(results: list[EvaluationResult]) -> list[dict]:
+    return [{"agents": r.agent_count, "steps": r.steps, **r.summary.as_dict()} for r in results]
+
+
+def record_episode(policy: LoadedPolicy, scenario, agents: int, steps: int, seed: int) -> tuple:
+    """Positions [steps, N, 2] and trial ends [steps, N] of one world under ``policy``."""
+    world = World(scenario, policy.world_config, agent_count=agents, world_count=1, seed=seed)
+    batch = world.reset()
+    positions = np.zeros((steps, agents, 2))
+    ends = np.zeros((steps, agents), dtype=bool)
+    for t in range(steps):
+        previous = world.positions[0].copy()
+        batch = world.step(policy.act(batch.observations, batch.action_mask))
+        ended = batch.trials["agent"][batch.trials["world"] == 0]
+        positions[t] = world.positions[0]
+        positions[t, ended] = previous[ended]  # where the trial ended, not the new start
+        ends[t, ended] = True
+    return world.layouts[0], positions, ends
+
+
+def write_outputs(
+    out: Path, policy: LoadedPolicy, scenario, results: list[EvaluationResult], seed: int
+) -> None:
+    from ..plots import plot_crowdedness, plot_learning_curve, plot_trajectories
+
+    out.mkdir(parents=True, exist_ok=True)
+    rows = result_rows(results)
+    with (out / "results.csv").open("w", newline="", encoding="utf-8") as file:
+        writer = csv.DictWriter(file, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    document = {"policy": policy.name, "scenario": scenario.name, "results": rows}
+    (out / "results.json").write_text(json.dumps(document, indent=2), encoding="utf-8")
+    layout, positions, ends = record_episode(policy, scenario, results[0].agent_count, 400, seed)
+    title = f"{policy.name}, {scenario.name}"
+    plot_trajectories(
+        out / "trajectories.png", layout, positions, ends, f"{title}, N={results[0].agent_count}"
+    )
+    plot_crowdedness(out / "crowdedness.png", [(r.agent_count, r.crowdedness) for r in results], title)
+    if policy.progress:
+        plot_learning_curve(out / "learning_curve.png", policy.progress, f"training of {policy.name}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        scenario = resolve_scenario(args.scenario)
+        policy = load_policy(args)
+    except (ValueError, OSError) as error:
+        print(f"swarmnav-eval: {error}", file=sys.stderr)
+        return 2
+    results = [
+        evaluate(
+            policy.act, scenario, n, args.trials, policy.world_config, args.worlds, args.seed, args.max_steps
+        )
+        for n in (args.agents or [scenario.agent_count])
+    ]
+    if args.out:
+        write_outputs(Path(args.out), policy, scenario, results, args.seed)
+    if args.json:
+        print(json.dumps({"policy": policy.name, "scenario": scenario.name, "results": result_rows(results)}))
+    else:
+        print(f"policy {policy.name}, scenario {scenario.name}")
+        print(markdown_table(results))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

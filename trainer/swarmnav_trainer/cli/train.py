@@ -1,0 +1,61 @@
+"""`swarmnav-train`: learn one shared policy with PPO against swarmnav servers over gRPC."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from ..checkpoint import read_checkpoint
+from ..config import ConfigError, add_override_arguments, load_config, overrides_from_args
+from ..train import CHECKPOINT_NAME, train
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="swarmnav-train", description=__doc__)
+    p.add_argument("--config", help="YAML config (default: the paper's Table 1 defaults)")
+    p.add_argument(
+        "--env",
+        action="append",
+        default=[],
+        metavar="HOST:PORT",
+        help="a server to collect from; repeat for several; none = start a local server",
+    )
+    p.add_argument(
+        "--run-dir", help="where checkpoints, logs and the resolved config go (default runs/NAME-TIME)"
+    )
+    p.add_argument("--resume", action="store_true", help="continue the run in --run-dir from its checkpoint")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_override_arguments(p)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    overrides = overrides_from_args(args)
+    try:
+        if args.resume:
+            if not args.run_dir:
+                raise ConfigError("--resume: needs --run-dir of the run to continue")
+            payload = read_checkpoint(Path(args.run_dir) / CHECKPOINT_NAME)
+            config = load_config(args.config, overrides, base=payload["config"])
+        else:
+            config = load_config(args.config, overrides)
+    except ValueError as error:
+        print(f"swarmnav-train: {error}", file=sys.stderr)
+        return 2
+    run_dir = args.run_dir or str(
+        Path("runs")
+        / f"{Path(args.config).stem if args.config else 'default'}-{time.strftime('%Y%m%d-%H%M%S')}"
+    )
+    result = train(config, run_dir, args.env, resume=args.resume, progress=not args.no_progress)
+    print(
+        f"swarmnav-train: {result.updates} updates, {result.agent_steps:,} agent-steps in "
+        f"{result.seconds:.0f} s; checkpoint {result.checkpoint}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

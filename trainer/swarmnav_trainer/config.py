@@ -1,0 +1,257 @@
+"""Typed training config: YAML sections, command-line overrides, unknown keys rejected.
+
+A config has four sections (``env``, ``model``, ``ppo``, ``run``); every field can be set
+in YAML (``ppo: {learning_rate: 1e-4}``) and on the command line
+(``--ppo.learning_rate 1e-4``). Defaults are the paper's Table 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import dataclasses
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+
+class ConfigError(ValueError):
+    """A config value or key is wrong; the message names it."""
+
+
+@dataclass
+class EnvConfig:
+    """Where and what to collect from."""
+
+    scenario: str = "basic"  # a scenario name the servers know
+    agents: int = 80  # N per world
+    worlds: int = 1  # W per session
+    arena_size: float = 0.0  # side of the square arena; 0 = the scenario's
+    sessions: int = 2  # sessions per server, stepped in turn so forward passes and round trips overlap
+    observation_dtype: Literal["float32", "float16", "uint8"] = "float32"
+    world: dict[str, Any] = field(default_factory=dict)  # WorldConfig overrides sent in Reset
+    timeout_s: float = 30.0  # deadline of each gRPC call
+
+
+@dataclass
+class ModelConfig:
+    """Two MLPs, policy and value, of ``layers`` fully connected layers of ``hidden_units``."""
+
+    hidden_units: int = 256
+    layers: int = 4
+    activation: Literal["tanh", "relu"] = "tanh"
+
+
+@dataclass
+class PPOConfig:
+    """PPO hyper-parameters (paper Table 1, ML-Agents defaults where the paper is silent)."""
+
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip: float = 0.1  # epsilon of the clipped surrogate
+    learning_rate: float = 3e-4
+    anneal_lr: bool = True  # decay linearly to 0 over run.total_steps
+    buffer_size: int = 2048  # agent-steps collected per update
+    batch_size: int = 2048  # agent-steps per gradient step
+    epochs: int = 3
+    value_coef: float = 0.5
+    entropy_coef: float = 0.005
+    max_grad_norm: float = 0.5
+    normalize_advantages: bool = True
+
+
+@dataclass
+class RunConfig:
+    """Length, method, bookkeeping."""
+
+    method: Literal["hybrid", "pure_rl"] = "hybrid"  # pure_rl masks a0 out (paper §4.2)
+    total_steps: int = 5_000_000  # agent-steps
+    seed: int = 0
+    checkpoint_every: int = 50  # updates; a checkpoint is also written at the end
+    torch_threads: int = 0  # 0 = torch's default
+    max_minutes: float = 0.0  # stop after this wall time (0 = no limit); a checkpoint is written
+
+
+@dataclass
+class TrainConfig:
+    env: EnvConfig = field(default_factory=EnvConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    run: RunConfig = field(default_factory=RunConfig)
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: Any, source: str = "config") -> TrainConfig:
+        """Build from nested mappings; an unknown section or key raises ConfigError."""
+        if values is None:
+            values = {}
+        if not isinstance(values, dict):
+            raise ConfigError(f"{source}: expected a mapping of sections, got {type(values).__name__}")
+        sections = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - set(sections))
+        if unknown:
+            raise ConfigError(f"{source}: unknown section {unknown[0]!r} (known: {', '.join(sections)})")
+        built = {}
+        for name, section_type in _section_types().items():
+            built[name] = _build_section(section_type, values.get(name) or {}, name)
+        return cls(**built)
+
+
+def _section_types() -> dict[str, type]:
+    return {"env": EnvConfig, "model": ModelConfig, "ppo": PPOConfig, "run": RunConfig}
+
+
+def _build_section(section_type: type, values: Any, name: str) -> Any:
+    if not isinstance(values, dict):
+        raise ConfigError(f"{name}: expected a mapping, got {type(values).__name__}")
+    known = {f.name: f for f in dataclasses.fields(section_type)}
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        raise ConfigError(f"{name}.{unknown[0]}: unknown key (known: {', '.join(known)})")
+    hints = typing.get_type_hints(section_type)
+    return section_type(**{key: _coerce(value, hints[key], f"{name}.{key}") for key, value in values.items()})
+
+
+def _coerce(value: Any, hint: Any, name: str) -> Any:
+    """Check ``value`` against a field's type; ints are accepted where floats are."""
+    origin = typing.get_origin(hint)
+    if origin is Literal:
+        choices = typing.get_args(hint)
+        if value not in choices:
+            raise ConfigError(f"{name}: must be one of {', '.join(map(repr, choices))}, got {value!r}")
+        return value
+    if origin is dict or hint is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(f"{name}: expected a mapping, got {value!r}")
+        return dict(value)
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{name}: expected true or false, got {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{name}: expected an integer, got {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, str):  # YAML 1.1 reads 1e-4 (no dot) as a string
+            try:
+                value = float(value)
+            except ValueError:
+                pass
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{name}: expected a number, got {value!r}")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{name}: expected a string, got {value!r}")
+        return value
+    raise TypeError(f"{name}: unsupported field type {hint!r}")  # pragma: no cover
+
+
+def validate(config: TrainConfig) -> None:
+    """Range checks that types alone do not express."""
+    positive_ints = {
+        "env.agents": config.env.agents,
+        "env.worlds": config.env.worlds,
+        "env.sessions": config.env.sessions,
+        "model.hidden_units": config.model.hidden_units,
+        "model.layers": config.model.layers,
+        "ppo.buffer_size": config.ppo.buffer_size,
+        "ppo.batch_size": config.ppo.batch_size,
+        "ppo.epochs": config.ppo.epochs,
+        "run.total_steps": config.run.total_steps,
+        "run.checkpoint_every": config.run.checkpoint_every,
+    }
+    for name, value in positive_ints.items():
+        if value < 1:
+            raise ConfigError(f"{name}: must be >= 1, got {value!r}")
+    for name, value in {"ppo.gamma": config.ppo.gamma, "ppo.gae_lambda": config.ppo.gae_lambda}.items():
+        if not 0.0 <= value <= 1.0:
+            raise ConfigError(f"{name}: must be in [0, 1], got {value!r}")
+    for name, value in {
+        "ppo.clip": config.ppo.clip,
+        "ppo.learning_rate": config.ppo.learning_rate,
+        "env.timeout_s": config.env.timeout_s,
+    }.items():
+        if not value > 0.0:
+            raise ConfigError(f"{name}: must be > 0, got {value!r}")
+    for name, value in {
+        "ppo.value_coef": config.ppo.value_coef,
+        "ppo.entropy_coef": config.ppo.entropy_coef,
+        "ppo.max_grad_norm": config.ppo.max_grad_norm,
+        "run.max_minutes": config.run.max_minutes,
+        "env.arena_size": config.env.arena_size,
+    }.items():
+        if not value >= 0.0:
+            raise ConfigError(f"{name}: must be >= 0, got {value!r}")
+    if config.ppo.batch_size > config.ppo.buffer_size:
+        buffer, batch = config.ppo.buffer_size, config.ppo.batch_size
+        raise ConfigError(f"ppo.batch_size: must be <= ppo.buffer_size ({buffer}), got {batch}")
+    if config.run.seed < 0 or config.run.torch_threads < 0:
+        raise ConfigError("run.seed and run.torch_threads: must be >= 0")
+
+
+def load_config(
+    path: str | Path | None, overrides: dict[str, Any] | None = None, base: dict[str, Any] | None = None
+) -> TrainConfig:
+    """Read a YAML file (or start from ``base``, or the defaults) and apply dotted overrides."""
+    values: dict[str, Any] = copy.deepcopy(base) if base is not None else {}
+    if path is not None:
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except OSError as error:
+            raise ConfigError(f"--config: cannot read {path}: {error.strerror}") from None
+        try:
+            values = yaml.safe_load(text) or {}
+        except yaml.YAMLError as error:
+            raise ConfigError(f"--config: {path} is not valid YAML: {error}") from None
+        if not isinstance(values, dict):
+            raise ConfigError(f"--config: {path} must hold a mapping of sections")
+    for dotted, value in (overrides or {}).items():
+        section, _, key = dotted.partition(".")
+        values.setdefault(section, {})
+        if not isinstance(values[section], dict):
+            raise ConfigError(f"{section}: expected a mapping")
+        values[section][key] = value
+    return TrainConfig.from_dict(values, str(path) if path is not None else "config")
+
+
+def add_override_arguments(parser: argparse.ArgumentParser) -> None:
+    """One ``--section.key VALUE`` option per config field; values are read as YAML."""
+    group = parser.add_argument_group("config overrides (YAML values, e.g. --ppo.learning_rate 1e-4)")
+    for section, section_type in _section_types().items():
+        for f in dataclasses.fields(section_type):
+            group.add_argument(
+                f"--{section}.{f.name}",
+                dest=f"override:{section}.{f.name}",
+                metavar="VALUE",
+                default=None,
+                type=_yaml_value,
+            )
+
+
+def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
+    return {
+        dest.removeprefix("override:"): value
+        for dest, value in vars(args).items()
+        if dest.startswith("override:") and value is not None
+    }
+
+
+def _yaml_value(text: str) -> Any:
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+def dump_yaml(config: TrainConfig) -> str:
+    return yaml.safe_dump(config.to_dict(), sort_keys=False)

@@ -1,0 +1,190 @@
+"""Collect experience from remote sessions into a step-major rollout.
+
+Every agent of a session decides at every step (DecisionSteps lists all of them, in
+agent-id order), so a rollout is T steps × S slots, a slot being one agent of one
+session. An agent whose trial ended is in both lists of the same step: its TerminalSteps
+row closes the transition it was in (reward, done), its DecisionSteps row starts the
+next trial. A timeout (``interrupted``) is not a real end: its transition gets
+``γ·V(final observation)`` added to the reward, so cutting the bootstrap there is exact.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from swarmnav import TRIAL_DTYPE, Client, DecisionSteps, TerminalSteps
+
+from .model import ActorCritic
+from .ppo import Batch
+
+
+@dataclass
+class Rollout:
+    """T steps × S slots of experience."""
+
+    obs: np.ndarray  # [T, S, D] float32
+    action_mask: np.ndarray  # [T, S, 6] bool
+    actions: np.ndarray  # [T, S] int64
+    log_probs: np.ndarray  # [T, S] float32
+    values: np.ndarray  # [T, S] float32
+    rewards: np.ndarray  # [T, S] float32
+    dones: np.ndarray  # [T, S] bool
+    last_values: np.ndarray  # [S] float32, V after the last step
+
+    @classmethod
+    def empty(cls, steps: int, slots: int, observation_size: int, action_count: int) -> Rollout:
+        return cls(
+            obs=np.zeros((steps, slots, observation_size), np.float32),
+            action_mask=np.zeros((steps, slots, action_count), bool),
+            actions=np.zeros((steps, slots), np.int64),
+            log_probs=np.zeros((steps, slots), np.float32),
+            values=np.zeros((steps, slots), np.float32),
+            rewards=np.zeros((steps, slots), np.float32),
+            dones=np.zeros((steps, slots), bool),
+            last_values=np.zeros(slots, np.float32),
+        )
+
+    @property
+    def steps(self) -> int:
+        return self.actions.shape[0]
+
+    def batch(self, advantages: np.ndarray, returns: np.ndarray) -> Batch:
+        """Flatten [T, S] into rows for the PPO update."""
+        rows = self.actions.size
+        return Batch(
+            obs=torch.from_numpy(self.obs.reshape(rows, -1)),
+            action_mask=torch.from_numpy(self.action_mask.reshape(rows, -1)),
+            actions=torch.from_numpy(self.actions.reshape(rows)),
+            log_probs=torch.from_numpy(self.log_probs.reshape(rows)),
+            advantages=torch.from_numpy(advantages.reshape(rows)),
+            returns=torch.from_numpy(returns.reshape(rows)),
+        )
+
+
+def transition_results(
+    decision: DecisionSteps,
+    terminal: TerminalSteps,
+    terminal_values: np.ndarray,
+    gamma: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Reward and done of each agent's last action, in ``decision``'s order.
+
+    Args:
+        decision: The step's DecisionSteps (every agent, ascending ids).
+        terminal: Its TerminalSteps.
+        terminal_values: [k], V of each TerminalSteps observation (used where
+            ``interrupted``).
+        gamma: Discount for the timeout bootstrap.
+    """
+    rewards = np.array(decision.reward, dtype=np.float32)
+    dones = np.zeros(len(decision), dtype=bool)
+    if len(terminal):
+        rows = np.searchsorted(decision.agent_id, terminal.agent_id)
+        rows = np.minimum(rows, len(decision) - 1)
+        if not np.array_equal(decision.agent_id[rows], terminal.agent_id):
+            missing = terminal.agent_id[decision.agent_id[rows] != terminal.agent_id][0]
+            raise ValueError(f"TerminalSteps.agent_id: agent {missing} is not in DecisionSteps")
+        bootstrap = np.where(terminal.interrupted, gamma * terminal_values, 0.0)
+        rewards[rows] = terminal.reward + bootstrap
+        dones[rows] = True
+    return rewards, dones
+
+
+@dataclass
+class CollectStats:
+    """What the environments reported during one collection."""
+
+    trials: list[np.ndarray] = field(default_factory=list)  # swarmnav.TRIAL_DTYPE records
+    trial_returns: list[np.ndarray] = field(default_factory=list)  # undiscounted reward of each ended trial
+    reward_sum: float = 0.0
+    agent_steps: int = 0
+
+    def all_trials(self) -> np.ndarray:
+        return np.concatenate(self.trials) if self.trials else np.zeros(0, TRIAL_DTYPE)
+
+    def all_returns(self) -> np.ndarray:
+        return np.concatenate(self.trial_returns) if self.trial_returns else np.zeros(0, np.float32)
+
+
+class Collector:
+    """Steps several sessions in turn (EnvPool-style ``send``/``recv``).
+
+    While one session's step is on the wire and in the server, the policy computes the
+    next session's actions, so forward passes and round trips overlap.
+    """
+
+    def __init__(
+        self, clients: Sequence[Client], model: ActorCritic, gamma: float, generator: torch.Generator
+    ):
+        self.clients = list(clients)
+        self.model = model
+        self.gamma = gamma
+        self.generator = generator
+        self._decisions = [client.get_steps()[0] for client in self.clients]
+        sizes = [len(d) for d in self._decisions]
+        starts = np.cumsum([0, *sizes[:-1]]).tolist()
+        self._slices = [slice(start, start + size) for start, size in zip(starts, sizes, strict=True)]
+        self.slot_count = sum(sizes)
+        self._returns = np.zeros(self.slot_count, np.float32)  # reward of each slot's trial so far
+
+    def reset_state(self) -> None:
+        """Take each session's current steps as the start (after a Reset)."""
+        self._decisions = [client.get_steps()[0] for client in self.clients]
+        self._returns[:] = 0.0
+
+    def collect(self, rollout: Rollout) -> CollectStats:
+        """Fill ``rollout`` with ``rollout.steps`` steps of every session."""
+        stats = CollectStats()
+        for t in range(rollout.steps):
+            for index in range(len(self.clients)):
+                if t > 0:
+                    self._receive(index, rollout, t - 1, stats)
+                self._act(index, rollout, t)
+        for index in range(len(self.clients)):
+            self._receive(index, rollout, rollout.steps - 1, stats)
+            sl = self._slices[index]
+            obs = torch.from_numpy(np.array(self._decisions[index].obs, dtype=np.float32))
+            with torch.no_grad():
+                rollout.last_values[sl] = self.model.value(obs).numpy()
+        return stats
+
+    def _act(self, index: int, rollout: Rollout, t: int) -> None:
+        decision, sl = self._decisions[index], self._slices[index]
+        rollout.obs[t, sl] = decision.obs
+        rollout.action_mask[t, sl] = decision.action_mask
+        actions, log_probs, values = self.model.act(
+            torch.from_numpy(rollout.obs[t, sl]), torch.from_numpy(rollout.action_mask[t, sl]), self.generator
+        )
+        rollout.actions[t, sl] = actions.numpy()
+        rollout.log_probs[t, sl] = log_probs.numpy()
+        rollout.values[t, sl] = values.numpy()
+        self.clients[index].send(rollout.actions[t, sl].astype(np.int32))
+
+    def _receive(self, index: int, rollout: Rollout, t: int, stats: CollectStats) -> None:
+        client, sl = self.clients[index], self._slices[index]
+        decision, terminal = client.recv()
+        if not np.array_equal(decision.agent_id, self._decisions[index].agent_id):
+            raise RuntimeError(f"session {client.session_id}: the set of deciding agents changed")
+        terminal_values = np.zeros(len(terminal), np.float32)
+        if terminal.interrupted.any():
+            obs = torch.from_numpy(np.array(terminal.obs, dtype=np.float32))
+            with torch.no_grad():
+                terminal_values = self.model.value(obs).numpy()
+        rewards, dones = transition_results(decision, terminal, terminal_values, self.gamma)
+        rollout.rewards[t, sl] = rewards
+        rollout.dones[t, sl] = dones
+        returns = self._returns[sl]
+        returns += decision.reward
+        if len(terminal):
+            rows = np.searchsorted(decision.agent_id, terminal.agent_id)
+            returns[rows] += terminal.reward
+            stats.trial_returns.append(returns[rows].copy())
+            returns[rows] = 0.0
+        self._decisions[index] = decision
+        if len(client.trials):
+            stats.trials.append(np.array(client.trials))
+        stats.reward_sum += float(decision.reward.sum()) + float(terminal.reward.sum())
+        stats.agent_steps += len(rewards)

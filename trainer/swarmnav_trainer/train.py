@@ -1,0 +1,204 @@
+"""The training loop: sessions → rollout → GAE → PPO update → logs and checkpoints."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import time
+from collections import deque
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from swarmnav import Client
+
+from .advantages import gae
+from .checkpoint import TrainState, read_checkpoint, restore_state, save_checkpoint
+from .config import TrainConfig, dump_yaml
+from .local_server import LocalServer
+from .model import ActorCritic
+from .ppo import ppo_update
+from .reporting import Reporter, trial_metrics
+from .rollout import Collector, Rollout
+
+CHECKPOINT_NAME = "checkpoint.pt"
+CONFIG_NAME = "config.yaml"
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    updates: int
+    agent_steps: int
+    seconds: float
+    checkpoint: Path
+
+
+def session_seed(run_seed: int, update: int, session: int) -> int:
+    """Seed of one session's Reset at an update boundary (resets happen at checkpoints)."""
+    return (run_seed * 1_000_003 + update * 7_919 + session) % 2**32
+
+
+def world_overrides(config: TrainConfig) -> dict:
+    overrides = dict(config.env.world)
+    if config.run.method == "pure_rl":
+        overrides["mask_a0"] = True
+    return overrides
+
+
+def reset_sessions(clients: Sequence[Client], config: TrainConfig, update: int) -> None:
+    for index, client in enumerate(clients):
+        client.reset(
+            config.env.scenario,
+            agent_count=config.env.agents,
+            world_count=config.env.worlds,
+            seed=session_seed(config.run.seed, update, index),
+            config=world_overrides(config),
+            observation_dtype=config.env.observation_dtype,
+            arena_size=config.env.arena_size or None,
+        )
+
+
+@contextlib.contextmanager
+def open_sessions(config: TrainConfig, addresses: Sequence[str]) -> Iterator[list[Client]]:
+    """``env.sessions`` streaming sessions on each address (a local server when none)."""
+    with contextlib.ExitStack() as stack:
+        if not addresses:
+            addresses = [stack.enter_context(LocalServer()).address]
+        clients = []
+        for address in addresses:
+            for _ in range(config.env.sessions):
+                client = stack.enter_context(Client(address, timeout=config.env.timeout_s, streaming=True))
+                clients.append(client)
+        yield clients
+
+
+def make_state(config: TrainConfig, observation_size: int, action_count: int) -> TrainState:
+    torch.manual_seed(config.run.seed)
+    np.random.seed(config.run.seed % 2**32)
+    model = ActorCritic(observation_size, action_count, config.model)
+    optimizer = torch.optim.Adam(model.parameters(), lr=config.ppo.learning_rate, eps=1e-5)
+    generator = torch.Generator().manual_seed(config.run.seed)
+    return TrainState(model, optimizer, generator)
+
+
+def learning_rate(config: TrainConfig, agent_steps: int) -> float:
+    if not config.ppo.anneal_lr:
+        return config.ppo.learning_rate
+    return config.ppo.learning_rate * max(0.0, 1.0 - agent_steps / config.run.total_steps)
+
+
+class TrainingLoop:
+    """One learner over open sessions: collect, estimate advantages, update, report."""
+
+    def __init__(
+        self, config: TrainConfig, clients: list[Client], run_dir: Path, payload: dict | None, progress: bool
+    ) -> None:
+        self.config, self.clients, self.run_dir = config, clients, run_dir
+        reset_sessions(clients, config, 0)
+        spec = clients[0].behavior_spec
+        self.state = make_state(config, spec.observation_size, spec.action_count)
+        if payload is not None:
+            restore_state(payload, self.state)
+            reset_sessions(clients, config, self.state.update)
+        self.collector = Collector(clients, self.state.model, config.ppo.gamma, self.state.generator)
+        slots = self.collector.slot_count
+        steps = math.ceil(config.ppo.buffer_size / slots)
+        self.rollout = Rollout.empty(steps, slots, spec.observation_size, spec.action_count)
+        self.recent_trials: deque[np.ndarray] = deque(maxlen=50)  # trials of the last 50 updates
+        self.recent_returns: deque[np.ndarray] = deque(maxlen=50)
+        history = payload.get("progress", []) if payload is not None else []
+        self.reporter = Reporter(run_dir, config.run.total_steps, self.state.agent_steps, progress, history)
+
+    def run(self, max_updates: int | None) -> None:
+        """Update until the step budget, the time budget or ``max_updates`` is spent."""
+        started = time.perf_counter()
+        run, updates = self.config.run, 0
+        try:
+            while self.state.agent_steps < run.total_steps:
+                self.reporter.log(self.state.update + 1, *self.update())
+                updates += 1
+                minutes = (time.perf_counter() - started) / 60
+                last = (
+                    self.state.agent_steps >= run.total_steps
+                    or (run.max_minutes > 0 and minutes >= run.max_minutes)
+                    or (max_updates is not None and updates >= max_updates)
+                )
+                if last or self.state.update % run.checkpoint_every == 0:
+                    self.checkpoint(reset=not last)
+                if last:
+                    break
+        finally:
+            self.reporter.close()
+
+    def update(self) -> tuple[int, dict[str, float]]:
+        """One PPO update; returns the agent-steps so far and the figures to log."""
+        config, state = self.config, self.state
+        tick = time.perf_counter()
+        lr = learning_rate(config, state.agent_steps)
+        for group in state.optimizer.param_groups:
+            group["lr"] = lr
+        stats = self.collector.collect(self.rollout)
+        collected = time.perf_counter()
+        r = self.rollout
+        advantages, returns = gae(
+            r.rewards, r.values, r.dones, r.last_values, config.ppo.gamma, config.ppo.gae_lambda
+        )
+        losses = ppo_update(
+            state.model, state.optimizer, r.batch(advantages, returns), config.ppo, state.generator
+        )
+        done = time.perf_counter()
+        state.update += 1
+        state.agent_steps += stats.agent_steps
+        self.recent_trials.append(stats.all_trials())
+        self.recent_returns.append(stats.all_returns())
+        figures = {
+            **trial_metrics(np.concatenate(self.recent_trials), np.concatenate(self.recent_returns)),
+            "charts/step_reward": stats.reward_sum / max(stats.agent_steps, 1),
+            "charts/learning_rate": lr,
+            "charts/agent_steps_per_s": stats.agent_steps / (done - tick),
+            "charts/collect_seconds": collected - tick,
+            "charts/update_seconds": done - collected,
+            **{f"losses/{k}": v for k, v in losses.as_dict().items()},
+        }
+        return state.agent_steps, figures
+
+    def checkpoint(self, reset: bool) -> None:
+        """Save; unless this is the end, re-seed the sessions so ``--resume`` continues exactly."""
+        save_checkpoint(
+            self.run_dir / CHECKPOINT_NAME, self.state, self.config, {"progress": self.reporter.history}
+        )
+        if reset:
+            reset_sessions(self.clients, self.config, self.state.update)
+            self.collector.reset_state()
+
+
+def train(
+    config: TrainConfig,
+    run_dir: str | Path,
+    addresses: Sequence[str] = (),
+    *,
+    resume: bool = False,
+    progress: bool = True,
+    max_updates: int | None = None,
+) -> TrainResult:
+    """Train until ``run.total_steps`` agent-steps (or ``run.max_minutes``, or
+    ``max_updates`` more updates); returns where the final checkpoint is.
+
+    With no ``addresses`` a local server is started (and stopped) for the run.
+    """
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    payload = read_checkpoint(run_dir / CHECKPOINT_NAME) if resume else None
+    (run_dir / CONFIG_NAME).write_text(dump_yaml(config), encoding="utf-8")
+    if config.run.torch_threads:
+        torch.set_num_threads(config.run.torch_threads)
+    started = time.perf_counter()
+    with open_sessions(config, addresses) as clients:
+        loop = TrainingLoop(config, clients, run_dir, payload, progress)
+        loop.run(max_updates)
+    state = loop.state
+    return TrainResult(
+        state.update, state.agent_steps, time.perf_counter() - started, run_dir / CHECKPOINT_NAME
+    )
