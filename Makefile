@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 NODE_STAMP := node_modules/.installed-stamp
 EXTRAS := server,gymnasium,pettingzoo,trainer,dev
 
-.PHONY: install test lint proto bench clean
+.PHONY: install test lint proto bench train clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -29,6 +29,9 @@ proto: install
 
 test: lint
 	$(PY) -m pytest -q
+
+train: install
+	$(VENV)/bin/swarmnav-train --config configs/basic.yaml --run-dir runs/basic
 
 bench: install
 	$(VENV)/bin/swarmnav-bench sim --scenario basic --agents 80 --worlds 1

@@ -8,6 +8,8 @@ env:
 model:
   hidden_units: 256
   layers: 4
+  frame_stack: 3   # not in the paper: the last 3 observations, so motion is visible
+  a0_prior: 3.0    # not in the paper: start near the navigate policy
 ppo:
   gamma: 0.99
   gae_lambda: 0.95
@@ -17,6 +19,7 @@ ppo:
   buffer_size: 2048
   batch_size: 2048
   epochs: 3
+  entropy_coef: 0.0005
 run:
   method: hybrid
   total_steps: 5000000

@@ -19,6 +19,11 @@ def test_the_default_config_file_is_the_papers_table_1():
     assert (config.ppo.learning_rate, config.ppo.batch_size, config.ppo.buffer_size) == (3e-4, 2048, 2048)
 
 
+@pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("*.yaml")), ids=lambda p: p.name)
+def test_every_shipped_config_loads(path):
+    assert isinstance(load_config(path), TrainConfig)
+
+
 def test_command_line_overrides_apply_on_top_of_the_file():
     args = train_cli.parser().parse_args(
         ["--ppo.learning_rate", "1e-4", "--run.method", "pure_rl", "--env.world", "{max_trial_steps: 500}"]
@@ -48,3 +53,9 @@ def test_bad_values_name_the_key(values, message):
 def test_a_missing_config_file_is_reported(tmp_path, capsys):
     assert train_cli.main(["--config", str(tmp_path / "nope.yaml"), "--run-dir", str(tmp_path)]) == 2
     assert "cannot read" in capsys.readouterr().err
+
+
+def test_a_run_dir_that_holds_a_run_is_not_overwritten(tmp_path, capsys):
+    (tmp_path / "checkpoint.pt").write_bytes(b"")
+    assert train_cli.main(["--run-dir", str(tmp_path)]) == 2
+    assert "--resume continues it, --force starts over" in capsys.readouterr().err

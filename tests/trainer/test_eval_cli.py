@@ -41,7 +41,9 @@ def test_eval_refuses_a_file_that_is_not_a_checkpoint(tmp_path, capsys):
 
 
 def test_a_trained_checkpoint_writes_the_table_and_figures(server_address, tmp_path, capsys):
-    train(tiny_config(), tmp_path / "run", [server_address], progress=False, max_updates=3)
+    config = tiny_config()
+    config.model.frame_stack = 2  # the evaluation keeps the same per-agent stacks as training
+    train(config, tmp_path / "run", [server_address], progress=False, max_updates=3)
     out = tmp_path / "eval"
     args = [
         "--checkpoint",

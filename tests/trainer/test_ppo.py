@@ -24,7 +24,7 @@ def test_clipped_surrogate_matches_hand_computed_values():
 
 def test_masked_actions_are_never_chosen_and_have_no_entropy():
     torch.manual_seed(0)
-    model = ActorCritic(4, 6, ModelConfig(hidden_units=8, layers=2))
+    model = ActorCritic(4, 6, ModelConfig(hidden_units=8, layers=2, a0_prior=0.0))
     obs = torch.randn(500, 4)
     mask = torch.ones(500, 6, dtype=torch.bool)
     mask[:, 0] = False  # pure RL: a0 is not offered
@@ -38,7 +38,7 @@ def test_masked_actions_are_never_chosen_and_have_no_entropy():
 
 def test_an_update_raises_the_probability_of_advantaged_actions():
     torch.manual_seed(0)
-    model = ActorCritic(4, 6, ModelConfig(hidden_units=16, layers=2))
+    model = ActorCritic(4, 6, ModelConfig(hidden_units=16, layers=2, a0_prior=0.0))
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-2)
     obs = torch.randn(256, 4)
     mask = torch.ones(256, 6, dtype=torch.bool)
@@ -53,3 +53,11 @@ def test_an_update_raises_the_probability_of_advantaged_actions():
         probability = model.distribution(obs, mask).probs[:, 2].mean().item()
     assert probability > 1 / 6 + 0.05
     assert stats.clip_fraction >= 0 and math.isfinite(stats.policy_loss)
+
+
+def test_a0_prior_starts_the_policy_near_navigate():
+    torch.manual_seed(0)
+    model = ActorCritic(4, 6, ModelConfig(hidden_units=16, layers=2, a0_prior=3.0))
+    probs = model.distribution(torch.randn(100, 4), torch.ones(100, 6, dtype=torch.bool)).probs
+    expected = math.exp(3.0) / (math.exp(3.0) + 5)  # the head's other logits start near 0
+    assert probs[:, 0].mean().item() == pytest.approx(expected, abs=0.02)

@@ -67,3 +67,27 @@ def test_bench_train_prints_one_json_object(tmp_path, capsys):
     result = json.loads(capsys.readouterr().out)
     assert result["updates"] == 2 and result["agent_steps_per_s"] > 0
     assert result["collect_agent_steps_per_s"] > result["agent_steps_per_s"]
+
+
+def test_collected_stacks_shift_within_a_trial_and_restart_after_it(server_address):
+    from swarmnav import Client
+    from swarmnav_trainer.rollout import Collector, Rollout
+    from swarmnav_trainer.train import make_state, reset_sessions
+
+    config = tiny_config()
+    config.model.frame_stack = 3
+    with Client(server_address, streaming=True) as client:
+        reset_sessions([client], config, 0)
+        size = client.behavior_spec.observation_size
+        state = make_state(config, 3 * size, 6)
+        collector = Collector([client], state.model, 0.99, state.generator, frame_stack=3)
+        rollout = Rollout.empty(60, collector.slot_count, collector.input_size, 6)
+        stats = collector.collect(rollout)
+    assert rollout.dones.any() and stats.agent_steps == 60 * collector.slot_count
+    for t in range(59):
+        for slot in range(collector.slot_count):
+            now, after = rollout.obs[t, slot].reshape(3, size), rollout.obs[t + 1, slot].reshape(3, size)
+            if rollout.dones[t, slot]:  # a new trial: every frame is its first observation
+                assert (after == after[-1]).all()
+            else:
+                assert np.array_equal(after[:2], now[1:])

@@ -17,7 +17,7 @@ def tiny_config(**run) -> TrainConfig:
                 "arena_size": 30.0,
                 "world": {"max_trial_steps": 100},
             },
-            "model": {"hidden_units": 32, "layers": 2},
+            "model": {"hidden_units": 32, "layers": 2, "frame_stack": 1, "a0_prior": 0.0},
             "ppo": {
                 "buffer_size": 512,
                 "batch_size": 128,

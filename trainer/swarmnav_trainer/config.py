@@ -43,6 +43,8 @@ class ModelConfig:
     hidden_units: int = 256
     layers: int = 4
     activation: Literal["tanh", "relu"] = "tanh"
+    frame_stack: int = 3  # the input is each agent's last k observations (1 = the current one)
+    a0_prior: float = 3.0  # initial logit of a0 over the other actions: start near the navigate policy
 
 
 @dataclass
@@ -58,7 +60,7 @@ class PPOConfig:
     batch_size: int = 2048  # agent-steps per gradient step
     epochs: int = 3
     value_coef: float = 0.5
-    entropy_coef: float = 0.005
+    entropy_coef: float = 0.0005
     max_grad_norm: float = 0.5
     normalize_advantages: bool = True
 
@@ -164,6 +166,7 @@ def validate(config: TrainConfig) -> None:
         "env.sessions": config.env.sessions,
         "model.hidden_units": config.model.hidden_units,
         "model.layers": config.model.layers,
+        "model.frame_stack": config.model.frame_stack,
         "ppo.buffer_size": config.ppo.buffer_size,
         "ppo.batch_size": config.ppo.batch_size,
         "ppo.epochs": config.ppo.epochs,

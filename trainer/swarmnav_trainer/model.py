@@ -40,6 +40,8 @@ class ActorCritic(nn.Module):
         self.observation_size = observation_size
         self.action_count = action_count
         self.actor = mlp(observation_size, action_count, config, head_gain=0.01)
+        with torch.no_grad():
+            self.actor[-1].bias[0] = config.a0_prior  # a0 = NAVIGATE, the first action
         self.critic = mlp(observation_size, 1, config, head_gain=1.0)
 
     def value(self, obs: torch.Tensor) -> torch.Tensor:

@@ -2,48 +2,82 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from swarmnav_server.sim.config import WorldConfig
 from swarmnav_server.sim.policies import Policy, make_policy
 
+from .stacking import ObservationStack
+
 
 @dataclass(frozen=True)
 class LoadedPolicy:
-    """A policy with the world config it must be evaluated in."""
+    """A policy with the world config it must be evaluated in.
+
+    ``start()`` gives a fresh policy for one run of a world (checkpoint policies keep
+    per-agent observation stacks; they have a ``trials_ended(rows)`` method).
+    """
 
     name: str
-    act: Policy
+    start: Callable[[], Policy]
     world_config: WorldConfig
     progress: list[dict]  # learning curve rows of a checkpoint (empty for built-ins)
 
 
 def builtin_policy(name: str, seed: int = 0) -> LoadedPolicy:
-    return LoadedPolicy(name, make_policy(name, seed), WorldConfig(), [])
+    return LoadedPolicy(name, lambda: make_policy(name, seed), WorldConfig(), [])
+
+
+class CheckpointPolicy:
+    """A trained model acting on stacked observations, greedily or by sampling."""
+
+    def __init__(self, model: Any, frame_stack: int, greedy: bool, seed: int) -> None:
+        import torch
+
+        self.model, self.frame_stack, self.greedy = model, frame_stack, greedy
+        self.generator = torch.Generator().manual_seed(seed)
+        self._stack: ObservationStack | None = None
+        self._restarted: np.ndarray | None = None
+
+    def trials_ended(self, rows: np.ndarray) -> None:
+        """The agents of ``rows`` start a new trial at the next call."""
+        if self._restarted is not None:
+            self._restarted[rows] = True
+
+    def __call__(self, observations: np.ndarray, action_mask: np.ndarray) -> np.ndarray:
+        import torch
+
+        if self._stack is None:
+            self._stack = ObservationStack(len(observations), observations.shape[1], self.frame_stack)
+            self._stack.restart(observations)
+            self._restarted = np.zeros(len(observations), bool)
+            inputs = self._stack.current()
+        else:
+            inputs = self._stack.push(observations, self._restarted)
+            self._restarted[:] = False
+        obs = torch.from_numpy(inputs)
+        mask = torch.from_numpy(np.array(action_mask, dtype=bool))
+        with torch.no_grad():
+            if self.greedy:
+                return self.model.greedy(obs, mask).numpy()
+            return self.model.act(obs, mask, self.generator)[0].numpy()
 
 
 def checkpoint_policy(path: str | Path, greedy: bool = True, seed: int = 0) -> LoadedPolicy:
     """Load a trainer checkpoint (imports torch); greedy takes each agent's most probable action."""
-    import torch
-
     from .checkpoint import load_model, read_checkpoint
     from .train import world_overrides
 
     payload = read_checkpoint(path)
     model, config = load_model(payload)
-    generator = torch.Generator().manual_seed(seed)
-
-    def act(observations: np.ndarray, action_mask: np.ndarray) -> np.ndarray:
-        obs = torch.from_numpy(np.ascontiguousarray(observations, dtype=np.float32))
-        mask = torch.from_numpy(np.array(action_mask, dtype=bool))
-        with torch.no_grad():
-            if greedy:
-                return model.greedy(obs, mask).numpy()
-            return model.act(obs, mask, generator)[0].numpy()
-
     name = f"{config.run.method} ({Path(path).name})"
     return LoadedPolicy(
-        name, act, WorldConfig.from_dict(world_overrides(config)), payload.get("progress", [])
+        name,
+        lambda: CheckpointPolicy(model, config.model.frame_stack, greedy, seed),
+        WorldConfig.from_dict(world_overrides(config)),
+        payload.get("progress", []),
     )

@@ -19,6 +19,7 @@ from swarmnav import TRIAL_DTYPE, Client, DecisionSteps, TerminalSteps
 
 from .model import ActorCritic
 from .ppo import Batch
+from .stacking import ObservationStack
 
 
 @dataclass
@@ -113,26 +114,40 @@ class Collector:
     """Steps several sessions in turn (EnvPool-style ``send``/``recv``).
 
     While one session's step is on the wire and in the server, the policy computes the
-    next session's actions, so forward passes and round trips overlap.
+    next session's actions, so forward passes and round trips overlap. The policy's
+    input is each agent's last ``frame_stack`` observations (see :mod:`.stacking`).
     """
 
     def __init__(
-        self, clients: Sequence[Client], model: ActorCritic, gamma: float, generator: torch.Generator
-    ):
+        self,
+        clients: Sequence[Client],
+        model: ActorCritic,
+        gamma: float,
+        generator: torch.Generator,
+        frame_stack: int = 1,
+    ) -> None:
         self.clients = list(clients)
         self.model = model
         self.gamma = gamma
         self.generator = generator
-        self._decisions = [client.get_steps()[0] for client in self.clients]
-        sizes = [len(d) for d in self._decisions]
+        decisions = [client.get_steps()[0] for client in self.clients]
+        sizes = [len(d) for d in decisions]
         starts = np.cumsum([0, *sizes[:-1]]).tolist()
         self._slices = [slice(start, start + size) for start, size in zip(starts, sizes, strict=True)]
         self.slot_count = sum(sizes)
+        observation_size = decisions[0].obs.shape[1]
+        self._stacks = [ObservationStack(size, observation_size, frame_stack) for size in sizes]
+        self.input_size = self._stacks[0].size
         self._returns = np.zeros(self.slot_count, np.float32)  # reward of each slot's trial so far
+        self.reset_state()
 
     def reset_state(self) -> None:
         """Take each session's current steps as the start (after a Reset)."""
         self._decisions = [client.get_steps()[0] for client in self.clients]
+        self._inputs = []
+        for stack, decision in zip(self._stacks, self._decisions, strict=True):
+            stack.restart(decision.obs)
+            self._inputs.append(stack.current())
         self._returns[:] = 0.0
 
     def collect(self, rollout: Rollout) -> CollectStats:
@@ -145,15 +160,16 @@ class Collector:
                 self._act(index, rollout, t)
         for index in range(len(self.clients)):
             self._receive(index, rollout, rollout.steps - 1, stats)
-            sl = self._slices[index]
-            obs = torch.from_numpy(np.array(self._decisions[index].obs, dtype=np.float32))
-            with torch.no_grad():
-                rollout.last_values[sl] = self.model.value(obs).numpy()
+            rollout.last_values[self._slices[index]] = self._value(self._inputs[index])
         return stats
+
+    def _value(self, inputs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return self.model.value(torch.from_numpy(inputs)).numpy()
 
     def _act(self, index: int, rollout: Rollout, t: int) -> None:
         decision, sl = self._decisions[index], self._slices[index]
-        rollout.obs[t, sl] = decision.obs
+        rollout.obs[t, sl] = self._inputs[index]
         rollout.action_mask[t, sl] = decision.action_mask
         actions, log_probs, values = self.model.act(
             torch.from_numpy(rollout.obs[t, sl]), torch.from_numpy(rollout.action_mask[t, sl]), self.generator
@@ -164,27 +180,39 @@ class Collector:
         self.clients[index].send(rollout.actions[t, sl].astype(np.int32))
 
     def _receive(self, index: int, rollout: Rollout, t: int, stats: CollectStats) -> None:
-        client, sl = self.clients[index], self._slices[index]
+        client, sl, stack = self.clients[index], self._slices[index], self._stacks[index]
         decision, terminal = client.recv()
         if not np.array_equal(decision.agent_id, self._decisions[index].agent_id):
             raise RuntimeError(f"session {client.session_id}: the set of deciding agents changed")
+        terminal_rows = np.searchsorted(decision.agent_id, terminal.agent_id)
         terminal_values = np.zeros(len(terminal), np.float32)
         if terminal.interrupted.any():
-            obs = torch.from_numpy(np.array(terminal.obs, dtype=np.float32))
-            with torch.no_grad():
-                terminal_values = self.model.value(obs).numpy()
+            timed_out = terminal.interrupted
+            final = stack.peek(terminal_rows[timed_out], terminal.obs[timed_out])
+            terminal_values[timed_out] = self._value(final)
         rewards, dones = transition_results(decision, terminal, terminal_values, self.gamma)
         rollout.rewards[t, sl] = rewards
         rollout.dones[t, sl] = dones
-        returns = self._returns[sl]
-        returns += decision.reward
-        if len(terminal):
-            rows = np.searchsorted(decision.agent_id, terminal.agent_id)
-            returns[rows] += terminal.reward
-            stats.trial_returns.append(returns[rows].copy())
-            returns[rows] = 0.0
+        self._inputs[index] = stack.push(decision.obs, restarted=dones)
         self._decisions[index] = decision
+        self._count(sl, decision, terminal, terminal_rows, stats)
         if len(client.trials):
             stats.trials.append(np.array(client.trials))
+
+    def _count(
+        self,
+        sl: slice,
+        decision: DecisionSteps,
+        terminal: TerminalSteps,
+        terminal_rows: np.ndarray,
+        stats: CollectStats,
+    ) -> None:
+        """Undiscounted rewards: per step, and per trial when one ends."""
+        returns = self._returns[sl]
+        returns += decision.reward  # 0 for agents just re-initialised
+        if len(terminal):
+            returns[terminal_rows] += terminal.reward
+            stats.trial_returns.append(returns[terminal_rows].copy())
+            returns[terminal_rows] = 0.0
         stats.reward_sum += float(decision.reward.sum()) + float(terminal.reward.sum())
-        stats.agent_steps += len(rewards)
+        stats.agent_steps += len(decision)

@@ -98,14 +98,15 @@ class TrainingLoop:
         self.config, self.clients, self.run_dir = config, clients, run_dir
         reset_sessions(clients, config, 0)
         spec = clients[0].behavior_spec
-        self.state = make_state(config, spec.observation_size, spec.action_count)
+        stack = config.model.frame_stack
+        self.state = make_state(config, spec.observation_size * stack, spec.action_count)
         if payload is not None:
             restore_state(payload, self.state)
             reset_sessions(clients, config, self.state.update)
-        self.collector = Collector(clients, self.state.model, config.ppo.gamma, self.state.generator)
+        self.collector = Collector(clients, self.state.model, config.ppo.gamma, self.state.generator, stack)
         slots = self.collector.slot_count
         steps = math.ceil(config.ppo.buffer_size / slots)
-        self.rollout = Rollout.empty(steps, slots, spec.observation_size, spec.action_count)
+        self.rollout = Rollout.empty(steps, slots, self.collector.input_size, spec.action_count)
         self.recent_trials: deque[np.ndarray] = deque(maxlen=50)  # trials of the last 50 updates
         self.recent_returns: deque[np.ndarray] = deque(maxlen=50)
         history = payload.get("progress", []) if payload is not None else []

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,9 +32,14 @@ def evaluate(
     world_count: int = 1,
     seed: int = 0,
     max_steps: int = 1_000_000,
+    trials_ended: Callable[[np.ndarray], None] | None = None,
 ) -> EvaluationResult:
     """Step ``policy`` until ``trials`` trials have ended (or ``max_steps``); the first
-    ``trials`` records, in the order they ended, make the summary."""
+    ``trials`` records, in the order they ended, make the summary.
+
+    ``trials_ended``, if given, is told after each step the rows (world · N + agent) of
+    the agents whose trial just ended, for policies that keep per-agent state.
+    """
     world = World(scenario, config, agent_count=agent_count, world_count=world_count, seed=seed)
     batch = world.reset()
     recorder = MetricsRecorder()
@@ -41,6 +47,8 @@ def evaluate(
     while recorder.trial_count < trials and steps < max_steps:
         batch = world.step(policy(batch.observations, batch.action_mask))
         recorder.add(batch.trials, batch.seen_agents)
+        if trials_ended is not None and len(batch.trials):
+            trials_ended(batch.trials["world"] * agent_count + batch.trials["agent"])
         steps += 1
     records = recorder.all_trials()[:trials]
     return EvaluationResult(agent_count, steps, summarize(records), records, recorder.crowdedness)

@@ -62,6 +62,14 @@ def load_policy(args: argparse.Namespace) -> LoadedPolicy:
     return builtin_policy(args.policy or "navigate", args.seed)
 
 
+def run_protocol(policy: LoadedPolicy, scenario, agents: int, args: argparse.Namespace) -> EvaluationResult:
+    act = policy.start()
+    return evaluate(
+        act, scenario, agents, args.trials, policy.world_config, args.worlds, args.seed, args.max_steps,
+        trials_ended=getattr(act, "trials_ended", None),
+    )  # fmt: skip
+
+
 def result_rows(results: list[EvaluationResult]) -> list[dict]:
     return [{"agents": r.agent_count, "steps": r.steps, **r.summary.as_dict()} for r in results]
 
@@ -70,12 +78,16 @@ def record_episode(policy: LoadedPolicy, scenario, agents: int, steps: int, seed
     """Positions [steps, N, 2] and trial ends [steps, N] of one world under ``policy``."""
     world = World(scenario, policy.world_config, agent_count=agents, world_count=1, seed=seed)
     batch = world.reset()
+    act = policy.start()
+    trials_ended = getattr(act, "trials_ended", None)
     positions = np.zeros((steps, agents, 2))
     ends = np.zeros((steps, agents), dtype=bool)
     for t in range(steps):
         previous = world.positions[0].copy()
-        batch = world.step(policy.act(batch.observations, batch.action_mask))
+        batch = world.step(act(batch.observations, batch.action_mask))
         ended = batch.trials["agent"][batch.trials["world"] == 0]
+        if trials_ended is not None:
+            trials_ended(ended)
         positions[t] = world.positions[0]
         positions[t, ended] = previous[ended]  # where the trial ended, not the new start
         ends[t, ended] = True
@@ -113,12 +125,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as error:
         print(f"swarmnav-eval: {error}", file=sys.stderr)
         return 2
-    results = [
-        evaluate(
-            policy.act, scenario, n, args.trials, policy.world_config, args.worlds, args.seed, args.max_steps
-        )
-        for n in (args.agents or [scenario.agent_count])
-    ]
+    results = [run_protocol(policy, scenario, n, args) for n in (args.agents or [scenario.agent_count])]
     if args.out:
         write_outputs(Path(args.out), policy, scenario, results, args.seed)
     if args.json:

@@ -26,6 +26,7 @@ def parser() -> argparse.ArgumentParser:
         "--run-dir", help="where checkpoints, logs and the resolved config go (default runs/NAME-TIME)"
     )
     p.add_argument("--resume", action="store_true", help="continue the run in --run-dir from its checkpoint")
+    p.add_argument("--force", action="store_true", help="start over in a --run-dir that holds a run")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_override_arguments(p)
     return p
@@ -45,10 +46,14 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as error:
         print(f"swarmnav-train: {error}", file=sys.stderr)
         return 2
-    run_dir = args.run_dir or str(
-        Path("runs")
-        / f"{Path(args.config).stem if args.config else 'default'}-{time.strftime('%Y%m%d-%H%M%S')}"
-    )
+    name = f"{Path(args.config).stem if args.config else 'default'}-{time.strftime('%Y%m%d-%H%M%S')}"
+    run_dir = args.run_dir or str(Path("runs") / name)
+    if not args.resume and not args.force and (Path(run_dir) / CHECKPOINT_NAME).exists():
+        print(
+            f"swarmnav-train: {run_dir} holds a run: --resume continues it, --force starts over",
+            file=sys.stderr,
+        )
+        return 2
     result = train(config, run_dir, args.env, resume=args.resume, progress=not args.no_progress)
     print(
         f"swarmnav-train: {result.updates} updates, {result.agent_steps:,} agent-steps in "
