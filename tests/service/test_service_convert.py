@@ -252,3 +252,19 @@ def test_agent_count_and_arena_size_are_validated_together(scenarios):
     error = refusal(convert.reset_params, request, scenarios, WorldConfig(), Limits())
     assert error.code == grpc.StatusCode.INVALID_ARGUMENT
     assert error.message.startswith("agent_count, arena_size: ") and "spawn" in error.message
+
+
+@pytest.mark.parametrize("dtype", convert.OBSERVATION_DTYPES)
+@pytest.mark.parametrize(("terminal", "step_index"), [(0, 0), (0, 5), (2, 7)])
+def test_encoded_response_is_the_serialized_message(dtype, terminal, step_index):
+    fields = observation_layout(WorldConfig())
+    encoder = convert.BatchEncoder(fields, dtype, agent_count=3)
+    rng = np.random.default_rng(1)
+    obs = rng.uniform(encoder.low - 0.1, encoder.high + 0.1, size=(6, len(encoder.low)))
+    batch = sim_batch(obs.astype(np.float32), terminal=terminal)
+    for _ in range(2):  # the second time from the encoder's caches
+        message = pb.StepResponse()
+        encoder.write(batch, step_index, message.batch)
+        data = encoder.encode_response(batch, step_index)
+        assert data == message.SerializeToString()
+        assert pb.StreamStepsResponse.FromString(data).batch == message.batch

@@ -355,43 +355,82 @@ class Client:
 
 
 class _StepStream:
-    """One StreamSteps call: requests go through a queue, a reader thread collects
-    responses so that :meth:`send` returns at once and each wait has a deadline."""
+    """One StreamSteps call, read on the caller's thread (no hand-off to a reader thread:
+    a thread switch per step costs more than the step's own work on a busy machine).
+
+    Requests go through a queue that grpc's request thread drains, so :meth:`send`
+    returns at once. Each wait has a deadline: a watchdog thread, started with the
+    stream when it has a timeout, wakes a few times per timeout and cancels the call
+    once a wait has run past it (so a deadline fires up to an eighth of it late).
+    """
 
     def __init__(self, stub: simulator_pb2_grpc.SimulatorServiceStub, timeout: float | None):
         self._timeout = timeout
         self._requests: queue.SimpleQueue[pb.StreamStepsRequest | None] = queue.SimpleQueue()
-        self._responses: queue.SimpleQueue[Any] = queue.SimpleQueue()
         self._call = stub.StreamSteps(iter(self._requests.get, _END_OF_STREAM))
-        self._reader = threading.Thread(target=self._read, name="swarmnav-stream", daemon=True)
-        self._reader.start()
+        self._lock = threading.Lock()
+        self._deadline: float | None = None  # of the wait in progress
+        self._expired = False
+        self._stop = threading.Event()
+        self._watchdog: threading.Thread | None = None
+        if timeout is not None:
+            self._watchdog = threading.Thread(target=self._watch, name="swarmnav-stream", daemon=True)
+            self._watchdog.start()
 
-    def _read(self) -> None:
-        try:
-            for response in self._call:
-                self._responses.put(response)
-        except grpc.RpcError as error:
-            self._responses.put(error)
+    def _watch(self) -> None:
+        assert self._timeout is not None
+        period = min(max(self._timeout / 8, 1e-4), 0.25)
+        while not self._stop.wait(period):
+            with self._lock:
+                if self._deadline is not None and time.monotonic() > self._deadline:
+                    self._expired = True
+                    self._call.cancel()
+                    return
 
     def send(self, request: pb.StreamStepsRequest) -> Callable[[], pb.StreamStepsResponse]:
         self._requests.put(request)
         return self._receive
 
     def _receive(self) -> pb.StreamStepsResponse:
+        if self._timeout is not None:
+            with self._lock:
+                self._deadline = time.monotonic() + self._timeout
         try:
-            item = self._responses.get(timeout=self._timeout)
-        except queue.Empty:
-            self._call.cancel()
-            raise _Deadline() from None
-        if isinstance(item, grpc.RpcError):
-            raise item
+            item = next(self._call)
+        except StopIteration:
+            raise _Ended() from None
+        except grpc.RpcError:
+            if self._expired:
+                raise _Deadline() from None
+            raise
+        finally:
+            with self._lock:
+                self._deadline = None
+        if self._expired:  # the answer came as the watchdog cancelled the call
+            raise _Deadline()
         return item
 
     def close(self) -> None:
         self._requests.put(_END_OF_STREAM)
-        self._reader.join(timeout=self._timeout)
-        if self._reader.is_alive():
-            self._call.cancel()
+        if self._timeout is not None:
+            with self._lock:
+                self._deadline = time.monotonic() + self._timeout
+        try:
+            for _ in self._call:  # a response still in flight, then the end of the stream
+                pass
+        except grpc.RpcError:
+            pass
+        self._stop.set()
+
+
+class _Ended(grpc.RpcError):
+    """The server ended a stream without answering a step."""
+
+    def code(self) -> grpc.StatusCode:
+        return grpc.StatusCode.UNKNOWN
+
+    def details(self) -> str:
+        return "the StreamSteps stream ended without a response"
 
 
 class _Deadline(grpc.RpcError):

@@ -6,7 +6,10 @@ Everything a request carries is checked here before the simulator sees it; each 
 is a `RequestError` with a gRPC status code and a message that starts with the field.
 Tensors are written with one ``tobytes`` per array; tensors that do not change between
 steps (agent ids, action mask, an empty TerminalSteps) are encoded once per session and
-copied into each response.
+copied into each response. `BatchEncoder.encode_response` writes a Step response's bytes
+directly: the protobuf framing of the large tensors is written here and their data
+copied once, straight from the simulator's arrays, into the reply (the bytes are those
+``SerializeToString`` gives for the same message; tested).
 """
 
 from __future__ import annotations
@@ -429,6 +432,50 @@ def write_tensor(target: tensor_pb2.Tensor, array: np.ndarray, code: int) -> Non
     target.data = np.asarray(array, dtype=NUMPY_DTYPES[code]).tobytes()
 
 
+def _varint(value: int) -> bytes:
+    """``value`` >= 0 as a protobuf base-128 varint."""
+    out = bytearray()
+    while value > 0x7F:
+        out.append((value & 0x7F) | 0x80)
+        value >>= 7
+    out.append(value)
+    return bytes(out)
+
+
+def _size(piece: bytes | np.ndarray) -> int:
+    return piece.nbytes if isinstance(piece, np.ndarray) else len(piece)
+
+
+def _framed(number: int, pieces: list) -> list:
+    """``pieces`` (bytes and contiguous arrays, one message's content) as field ``number``
+    of wire type LEN: the tag and the length, then the pieces."""
+    return [_varint(number << 3 | 2) + _varint(sum(_size(p) for p in pieces)), *pieces]
+
+
+class _TensorFrames:
+    """The serialized Tensor fields around an array's data, cached by shape and dtype.
+
+    ``frame(array)`` gives [bytes before the data, the array, bytes after it]: dtype and
+    shape (fields 1, 2), the data's tag and length (field 3), then ``suffix`` (fields 4
+    and 5 of a quantised tensor) — the order and form protobuf serializes them in.
+    """
+
+    def __init__(self, code: int, suffix: bytes = b"") -> None:
+        self.code = code
+        self.suffix = suffix
+        self._prefixes: dict[tuple[int, ...], bytes] = {}
+
+    def frame(self, array: np.ndarray) -> list:
+        prefix = self._prefixes.get(array.shape)
+        if prefix is None:
+            head = tensor_pb2.Tensor(dtype=self.code, shape=array.shape).SerializeToString()
+            nbytes = array.size * NUMPY_DTYPES[self.code].itemsize
+            prefix = head + (b"\x1a" + _varint(nbytes) if nbytes else b"")
+            self._prefixes[array.shape] = prefix
+        data = np.ascontiguousarray(array, dtype=NUMPY_DTYPES[self.code])
+        return [prefix, data, self.suffix] if data.size else [prefix, self.suffix]
+
+
 class BatchEncoder:
     """Writes the simulator's StepBatches into StepBatch messages for one session.
 
@@ -445,6 +492,63 @@ class BatchEncoder:
         self.high = np.concatenate([np.full(f.size, f.high, np.float32) for f in fields])
         self._constants: dict[str, tuple[np.ndarray, tensor_pb2.Tensor]] = {}
         self._no_terminal: pb.TerminalSteps | None = None  # an empty TerminalSteps, encoded once
+        # `encode_response`: framed constant fields, by key (the array they encode, bytes).
+        self._framed: dict[str, tuple[Any, bytes]] = {}
+        self._floats = _TensorFrames(FLOAT32)
+        self._ints = _TensorFrames(INT32)
+        if dtype == UINT8:
+            span = np.where(self.high > self.low, self.high - self.low, 1.0).astype(np.float32)
+            self._scale = (span / 255.0).astype(np.float32)
+            bounds = tensor_pb2.Tensor(scale=self._scale.tolist(), offset=self.low.tolist())
+            self._obs = _TensorFrames(UINT8, bounds.SerializeToString())
+        else:
+            self._obs = _TensorFrames(dtype)
+
+    def encode_response(self, batch: StepBatch, step_index: int) -> bytes:
+        """The serialized StepResponse (or StreamStepsResponse: the same bytes) of ``batch``.
+
+        Equal to ``SerializeToString()`` of a response whose batch `write` filled, built
+        with one copy of each large array into the returned bytes.
+        """
+        decision = [
+            *self._framed_constant("agent_ids", 1, batch.decision_agents, INT32),
+            *_framed(2, self._obs.frame(self._wire_observations(batch.observations))),
+            *_framed(3, self._floats.frame(batch.rewards)),
+            *self._framed_constant("action_mask", 4, batch.action_mask, BOOL),
+        ]
+        content = _framed(1, decision)
+        if len(batch.terminal_agents):
+            terminal = pb.StepBatch()
+            self._terminal(batch, terminal.terminal_steps)
+            write_trials(batch.trials, self.agent_count, terminal)
+            content.append(terminal.SerializeToString())  # fields 2 and 3
+        else:
+            cached = self._framed.get("no_terminal")
+            if cached is None:
+                empty = pb.StepBatch()
+                self._terminal(batch, empty.terminal_steps)
+                cached = (None, empty.SerializeToString())
+                self._framed["no_terminal"] = cached
+            content.append(cached[1])
+        content.extend(_framed(4, self._ints.frame(batch.seen_agents)))
+        if step_index:
+            content.append(b"\x28" + _varint(step_index))
+        return b"".join(_framed(1, content))
+
+    def _wire_observations(self, observations: np.ndarray) -> np.ndarray:
+        """The observation array as it travels: quantised for uint8, else as is."""
+        if self.dtype != UINT8:
+            return observations
+        clipped = np.clip(observations, self.low, self.high)
+        return np.rint((clipped - self.low) / self._scale).astype(np.uint8)
+
+    def _framed_constant(self, key: str, number: int, array: np.ndarray, code: int) -> list:
+        cached = self._framed.get(key)
+        if cached is None or cached[0] is not array:
+            frames = _TensorFrames(code).frame(array)
+            cached = (array, b"".join(_framed(number, frames)))
+            self._framed[key] = cached
+        return [cached[1]]
 
     def write(self, batch: StepBatch, step_index: int, target: pb.StepBatch) -> None:
         """Fill the empty message ``target`` with ``batch``."""

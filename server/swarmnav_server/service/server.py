@@ -18,12 +18,12 @@ from pathlib import Path
 import grpc
 from grpc_health.v1 import health, health_pb2, health_pb2_grpc
 from grpc_reflection.v1alpha import reflection
-from swarmnav.v1 import simulator_pb2, simulator_pb2_grpc
+from swarmnav.v1 import simulator_pb2
 
 from ..sim.config import WorldConfig
 from ..sim.scenario import Scenario, builtin_scenarios
 from .convert import Limits
-from .servicer import SimulatorServicer
+from .servicer import SimulatorServicer, add_to_server
 from .sessions import SessionStore
 
 log = logging.getLogger(__name__)
@@ -119,7 +119,7 @@ class SimulatorServer:
                 ("grpc.so_reuseport", 0),
             ],
         )
-        simulator_pb2_grpc.add_SimulatorServiceServicer_to_server(servicer, self._grpc)
+        add_to_server(servicer, self._grpc)
         health_pb2_grpc.add_HealthServicer_to_server(self.health, self._grpc)
         reflection.enable_server_reflection(
             (SERVICE_NAME, health.SERVICE_NAME, reflection.SERVICE_NAME), self._grpc

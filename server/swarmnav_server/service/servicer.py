@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import logging
 import threading
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
+from typing import Any
 
 import grpc
 from swarmnav.v1 import simulator_pb2 as pb
@@ -23,6 +24,38 @@ from .convert import Limits, RequestError
 from .sessions import SessionStore
 
 log = logging.getLogger(__name__)
+
+
+def _serializer(message_type: type) -> Callable[[Any], bytes]:
+    """Serializes a ``message_type`` message; passes bytes (an already serialized one) through."""
+    serialize = message_type.SerializeToString
+
+    def write(response: Any) -> bytes:
+        return response if type(response) is bytes else serialize(response)
+
+    return write
+
+
+def add_to_server(servicer: SimulatorServicer, server: grpc.Server) -> None:
+    """Register ``servicer`` as the generated ``add_SimulatorServiceServicer_to_server``
+    does, with serializers that also take pre-serialized responses (Step, StreamSteps)."""
+    service = pb.DESCRIPTOR.services_by_name["SimulatorService"]
+    kinds = {
+        (False, False): grpc.unary_unary_rpc_method_handler,
+        (True, True): grpc.stream_stream_rpc_method_handler,
+    }
+    handlers = {}
+    for method in service.methods:
+        request_type = getattr(pb, method.input_type.name)
+        response_type = getattr(pb, method.output_type.name)
+        kind = kinds[(method.client_streaming, method.server_streaming)]
+        handlers[method.name] = kind(
+            getattr(servicer, method.name),
+            request_deserializer=request_type.FromString,
+            response_serializer=_serializer(response_type),
+        )
+    server.add_generic_rpc_handlers((grpc.method_handlers_generic_handler(service.full_name, handlers),))
+    server.add_registered_method_handlers(service.full_name, handlers)
 
 
 class SimulatorServicer(simulator_pb2_grpc.SimulatorServiceServicer):
@@ -82,15 +115,15 @@ class SimulatorServicer(simulator_pb2_grpc.SimulatorServiceServicer):
             )
             return self._store.reset(params, request.session_id)
 
-    def Step(self, request: pb.StepRequest, context: grpc.ServicerContext) -> pb.StepResponse:
+    def Step(self, request: pb.StepRequest, context: grpc.ServicerContext) -> bytes:
+        """The serialized StepResponse: the session writes it directly (`add_to_server`)."""
         with self._refusals(context):
-            response = pb.StepResponse()
-            self._store.step(request.session_id, request.actions, response.batch)
-            return response
+            return self._store.step_response(request.session_id, request.actions)
 
     def StreamSteps(
         self, request_iterator: Iterator[pb.StreamStepsRequest], context: grpc.ServicerContext
-    ) -> Iterator[pb.StreamStepsResponse]:
+    ) -> Iterator[bytes]:
+        """Serialized StreamStepsResponses, one per request."""
         with self._refusals(context):
             session_id: str | None = None
             for request in request_iterator:
@@ -102,9 +135,7 @@ class SimulatorServicer(simulator_pb2_grpc.SimulatorServiceServicer):
                         f"session_id: {request.session_id[:64]!r} differs from {session_id!r}, "
                         "the session this stream started with"
                     )
-                response = pb.StreamStepsResponse()
-                self._store.step(session_id, request.actions, response.batch)
-                yield response
+                yield self._store.step_response(session_id, request.actions)
 
     def Close(self, request: pb.CloseRequest, context: grpc.ServicerContext) -> pb.CloseResponse:
         with self._refusals(context):

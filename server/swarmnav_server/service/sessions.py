@@ -68,6 +68,13 @@ class Session:
     def step(self, actions: pb.ActionBatch, target: pb.StepBatch) -> None:
         """Apply ``actions`` and fill the empty message ``target`` with the next batch.
 
+        Raises: as `step_response`.
+        """
+        target.MergeFrom(pb.StepResponse.FromString(self.step_response(actions)).batch)
+
+    def step_response(self, actions: pb.ActionBatch) -> bytes:
+        """Apply ``actions``; the serialized StepResponse (= StreamStepsResponse) of the next batch.
+
         Raises:
             RequestError: FAILED_PRECONDITION before a successful Reset; INVALID_ARGUMENT
                 for bad actions (the session is then unchanged).
@@ -90,11 +97,12 @@ class Session:
                 raise
             try:
                 self._step_index += 1
-                encoder.write(batch, self._step_index, target)
+                response = encoder.encode_response(batch, self._step_index)
                 self._remember(batch)
             except BaseException as exc:
                 self._break(exc)
                 raise
+            return response
 
     def _break(self, exc: BaseException) -> None:
         """After a failure inside a step the world's state is unknown: demand a Reset."""
@@ -200,9 +208,13 @@ class SessionStore:
 
     def step(self, session_id: str, actions: pb.ActionBatch, target: pb.StepBatch) -> None:
         """Step session ``session_id`` (see `Session.step`)."""
+        target.MergeFrom(pb.StepResponse.FromString(self.step_response(session_id, actions)).batch)
+
+    def step_response(self, session_id: str, actions: pb.ActionBatch) -> bytes:
+        """Step session ``session_id``; the serialized response (see `Session.step_response`)."""
         session = self.get(session_id)
         try:
-            session.step(actions, target)
+            return session.step_response(actions)
         finally:
             self.touch(session)
 

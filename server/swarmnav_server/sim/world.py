@@ -21,6 +21,8 @@ trials, as ML-Agents agents do.
 
 from __future__ import annotations
 
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba as nb
@@ -45,6 +47,18 @@ _POOLED_SLOTS = 16  # re-initialisations of at most this many agents of a world 
 _MAX_REFILLS = 4  # pool refills one such call may make before the general path takes over
 INVALID_ACTIONS, REPLAN = -1, -2  # `_step_kernel` codes: it changed nothing
 NOT_RESTARTED = -1  # `_step_kernel` status: the ended trials wait for the caller
+_MAX_POOL_THREADS = 15  # helper threads shared by every World that steps its worlds in parallel
+_pool: ThreadPoolExecutor | None = None
+_pool_lock = threading.Lock()
+
+
+def _helpers() -> ThreadPoolExecutor:
+    """The process-wide pool that runs the chunks of parallel steps beside the caller."""
+    global _pool
+    with _pool_lock:
+        if _pool is None:
+            _pool = ThreadPoolExecutor(_MAX_POOL_THREADS, thread_name_prefix="swarmnav-world")
+        return _pool
 
 
 @dataclass(frozen=True)
@@ -154,7 +168,7 @@ def _advance(
     )  # fmt: skip
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _sense(
     agents: np.ndarray,
     positions: np.ndarray,
@@ -197,6 +211,18 @@ def _sense(
 
 
 @nb.njit(cache=True)
+def _check_actions(actions: np.ndarray, deviated: np.ndarray, mask_a0: bool) -> int:
+    """`_step_kernel`'s checks alone: `INVALID_ACTIONS`, `REPLAN` or 0 (compiled)."""
+    replan = False
+    for a in range(actions.shape[0]):
+        act = actions[a]
+        if act < 0 or act >= ACTION_COUNT or (mask_a0 and act == NAVIGATE):
+            return INVALID_ACTIONS
+        replan |= deviated[a] and act == NAVIGATE
+    return REPLAN if replan else 0
+
+
+@nb.njit(cache=True, nogil=True)
 def _step_kernel(trial_state: tuple, step_state: tuple, restart: tuple, status: np.ndarray) -> int:
     """One whole step in one compiled call, when it can; returns trials ended.
 
@@ -389,6 +415,16 @@ def _settle(
     return ended
 
 
+def _run_parallel(kernel, calls: list[tuple]) -> list:
+    """``kernel(*call)`` for every call, the first on this thread and the others on helpers."""
+    if len(calls) == 1:
+        return [kernel(*calls[0])]
+    pool = _helpers()
+    futures = [pool.submit(kernel, *call) for call in calls[1:]]
+    first = kernel(*calls[0])
+    return [first, *(future.result() for future in futures)]
+
+
 class World:
     """W worlds × N agents of one scenario, vectorised over all agents.
 
@@ -398,6 +434,13 @@ class World:
         agent_count: N per world (default: the scenario's).
         world_count: W.
         seed: fixes every random draw (obstacles, starts, goals).
+        threads: how many threads step the worlds (at most W). With more than one, the
+            worlds are split into that many contiguous chunks whose kinematics, contacts
+            and sensing run in parallel (the kernels release the GIL); ended trials are
+            re-initialised in world order on the calling thread, so the results are
+            bit-identical for every thread count. Serial by default: on the shared 2-vCPU
+            machine, busy with other work, W = 16 took 1.16-1.18 ms per step on 2 threads
+            against 0.97-1.02 ms on one.
     """
 
     def __init__(
@@ -407,6 +450,7 @@ class World:
         agent_count: int | None = None,
         world_count: int = 1,
         seed: int = 0,
+        threads: int = 1,
     ) -> None:
         self.scenario = scenario
         self.config = config or WorldConfig()
@@ -416,6 +460,15 @@ class World:
             raise ValueError(f"agent_count: must be >= 1, got {agent_count}")
         if self.world_count < 1:
             raise ValueError(f"world_count: must be >= 1, got {world_count}")
+        threads = int(threads)
+        if threads < 1:
+            raise ValueError(f"threads: must be >= 1, got {threads}")
+        chunk_count = min(threads, self.world_count)
+        # World ranges [w0, w1) of the chunks stepped in parallel; one chunk: the serial path.
+        self._chunk_bounds = [
+            (c * self.world_count // chunk_count, (c + 1) * self.world_count // chunk_count)
+            for c in range(chunk_count)
+        ]
         self.seed = seed
         fields = observation_layout(self.config)
         self.spec = WorldSpec(
@@ -508,6 +561,12 @@ class World:
             static.segments, static.worlds, static.origins, static.cell_start, static.cell_segments,
             float(static.cell_size),
         )  # fmt: skip
+        # A chunk's static index is the rows of its worlds: they hold global segment and cell offsets.
+        self._chunk_static = [
+            (static.segments, static.worlds[w0:w1], static.origins[w0:w1], static.cell_start,
+             static.cell_segments, float(static.cell_size))
+            for w0, w1 in self._chunk_bounds
+        ]  # fmt: skip
         self._sense_params = np.array([cfg.agent_radius, cfg.ray_range, self.arena_size, cfg.speed])
         self.positions = np.zeros((w_count, n, 2))
         self.headings = np.zeros((w_count, n))
@@ -537,6 +596,8 @@ class World:
         if not self._ready:
             raise RuntimeError("step() called before reset()")
         acts = self._as_actions(actions)
+        if len(self._chunk_bounds) > 1:
+            return self._step_chunks(acts)
         total = len(self._all)
         obs = np.empty((total, self.spec.observation_size), dtype=np.float32)
         seen = np.empty(total, dtype=np.int32)
@@ -578,6 +639,73 @@ class World:
                 sensed = self._start_trials(int(w), ended[worlds == w] % self.agent_count, out)
         if not sensed:
             self._sense_into(self._all, obs, seen)
+        return StepBatch(self._ids, obs, rewards, self._action_mask, *terminal, seen)
+
+    def _step_chunks(self, acts: np.ndarray) -> StepBatch:
+        """`step` with the worlds split into chunks stepped in parallel (same results).
+
+        The actions are checked for every world first, so a refused step changes nothing;
+        then each chunk runs `_step_kernel` on views of its agents (it senses its agents
+        when none of its trials ended); ended trials are re-initialised in world order,
+        as `step` does; then the chunks that had ended trials are sensed in parallel.
+        """
+        n, total = self.agent_count, len(self._all)
+        obs = np.empty((total, self.spec.observation_size), dtype=np.float32)
+        seen = np.empty(total, dtype=np.int32)
+        rewards = np.empty(total, dtype=np.float32)
+        while True:
+            code = _check_actions(acts, self._deviated, self.config.mask_a0)
+            if code == INVALID_ACTIONS:
+                raise self._action_error(acts)
+            if code != REPLAN:
+                break
+            self._replan(np.flatnonzero(self._deviated & (acts == NAVIGATE)))
+        trial, state = self._trial_state(), self._step_state(acts, obs, seen, rewards)
+        calls = []
+        for c, (w0, w1) in enumerate(self._chunk_bounds):
+            a0, a1 = w0 * n, w1 * n
+            agents = slice(a0, a1)
+            step_state = (
+                *(x[w0:w1] for x in state[:2]), state[2][agents], state[3][w0:w1],
+                *(x[agents] for x in state[4:7]), self._chunk_static[c], *state[8:11],
+                self._all[: a1 - a0], *state[12:15], *(x[agents] for x in state[15:18]),
+                tuple(x[agents] for x in state[18]),
+            )  # fmt: skip
+            calls.append(
+                (tuple(x[agents] for x in trial), step_state, self._restart_state, np.zeros(3, np.int64))
+            )
+        counts = _run_parallel(_step_kernel, calls)
+        if not any(counts):
+            return self._batch(rewards, obs, seen)
+        records, ids, final_obs, _, last_rewards, last_outcomes = self._close_buffers
+        parts: list[list[np.ndarray]] = [[], [], [], [], []]
+        for (w0, _), count in zip(self._chunk_bounds, counts, strict=True):
+            if count:
+                rows = slice(w0 * n, w0 * n + count)
+                chunk_records = records[rows].copy()
+                chunk_records["world"] += w0
+                for part, value in zip(parts, (
+                    ids[rows] + w0 * n, final_obs[rows], last_rewards[rows], last_outcomes[rows],
+                    chunk_records,
+                ), strict=True):  # fmt: skip
+                    part.append(value)
+        ended, final, last, outcomes, trials = (np.concatenate(part) for part in parts)
+        terminal = (ended.astype(np.int32), final, last, outcomes, outcomes == _TIMEOUT, trials)
+        worlds = ended // n
+        for w in np.unique(worlds):
+            self._start_trials(int(w), ended[worlds == w] % n)
+        sense = self._sense_state()
+        calls = []
+        for c, ((w0, w1), count) in enumerate(zip(self._chunk_bounds, counts, strict=True)):
+            if count:
+                a0, a1 = w0 * n, w1 * n
+                agents = slice(a0, a1)
+                calls.append((
+                    self._all[: a1 - a0], *(x[w0:w1] for x in sense[:2]), sense[2],
+                    self._chunk_static[c], *(x[agents] for x in sense[4:9]), *sense[9:],
+                    obs[agents], seen[agents],
+                ))  # fmt: skip
+        _run_parallel(_sense, calls)
         return StepBatch(self._ids, obs, rewards, self._action_mask, *terminal, seen)
 
     def place(
