@@ -62,3 +62,15 @@ def test_a_trained_checkpoint_writes_the_table_and_figures(server_address, tmp_p
     assert all(r["trials"] == 10 for r in result["results"])
     for name in ("results.csv", "results.json", "trajectories.png", "crowdedness.png", "learning_curve.png"):
         assert (out / name).stat().st_size > 0, name
+
+
+def test_tables_put_ours_beside_the_papers_rows(tmp_path, capsys):
+    from swarmnav_trainer.cli import tables
+
+    out = tmp_path / "tables.json"
+    args = ["--navigate", "--scenario", "four_wall", "--trials", "10", "--json", str(out)]
+    assert tables.main(args) == 0
+    text = capsys.readouterr().out
+    assert "| 30 | paper: 4 FC | 0.969 | 1.177 / – | 0.030 |" in text
+    assert "| 30 | **ours: navigate** |" in text
+    assert json.loads(out.read_text())["four_wall"]["navigate"]["30"]["trials"] == 10

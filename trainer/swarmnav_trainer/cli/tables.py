@@ -1,0 +1,60 @@
+"""`swarmnav-tables`: the paper's test tables, measured for our policies, beside the paper's."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from ..paper import PAPER, markdown, measure
+from ..policies import LoadedPolicy, builtin_policy, checkpoint_policy
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="swarmnav-tables", description=__doc__)
+    p.add_argument(
+        "--checkpoint",
+        action="append",
+        default=[],
+        metavar="NAME=PATH",
+        help="a checkpoint to measure, named in the table; repeat for several",
+    )
+    p.add_argument("--navigate", action="store_true", help="add the built-in navigate policy")
+    p.add_argument("--scenario", action="append", default=None, help="only these scenarios")
+    p.add_argument("--trials", type=int, default=20000, help="trials per row (the paper's protocol)")
+    p.add_argument("--max-steps", type=int, default=200_000, help="steps per row at most")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", help="also write every figure to this JSON file")
+    return p  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    policies: dict[str, LoadedPolicy] = {}
+    try:
+        for item in args.checkpoint:
+            name, _, path = item.rpartition("=")
+            policies[name or Path(path).stem] = checkpoint_policy(path, seed=args.seed)
+    except ValueError as error:
+        print(f"swarmnav-tables: {error}", file=sys.stderr)
+        return 2
+    if args.navigate:
+        policies["navigate"] = builtin_policy("navigate")
+    scenarios = args.scenario or list(dict.fromkeys(name for name, _ in PAPER))
+    document: dict[str, dict] = {}
+    for scenario in scenarios:
+        counts = sorted(n for name, n in PAPER if name == scenario)
+        measured = {
+            name: {n: measure(policy, scenario, n, args.trials, args.seed, args.max_steps) for n in counts}
+            for name, policy in policies.items()
+        }
+        document[scenario] = measured
+        print(markdown(scenario, measured), end="\n\n", flush=True)
+    if args.json:
+        Path(args.json).write_text(json.dumps(document, indent=2), encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
