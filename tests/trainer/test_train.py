@@ -91,3 +91,17 @@ def test_collected_stacks_shift_within_a_trial_and_restart_after_it(server_addre
                 assert (after == after[-1]).all()
             else:
                 assert np.array_equal(after[:2], now[1:])
+
+
+def test_an_exported_policy_evaluates_but_does_not_resume(server_address, tmp_path):
+    from swarmnav_trainer.checkpoint import export_policy
+    from swarmnav_trainer.cli import eval as eval_cli
+
+    train(tiny_config(), tmp_path, [server_address], progress=False, max_updates=1)
+    export_policy(tmp_path / CHECKPOINT_NAME, tmp_path / "policy.pt")
+    exported, full = read_checkpoint(tmp_path / "policy.pt"), read_checkpoint(tmp_path / CHECKPOINT_NAME)
+    assert "optimizer" not in exported and exported["model"].keys() == full["model"].keys()
+    assert eval_cli.main(["--checkpoint", str(tmp_path / "policy.pt"), "--agents", "4", "--trials", "5"]) == 0
+    (tmp_path / "policy.pt").replace(tmp_path / CHECKPOINT_NAME)
+    with pytest.raises(ValueError, match="policy export"):
+        train(tiny_config(), tmp_path, [server_address], resume=True, progress=False)

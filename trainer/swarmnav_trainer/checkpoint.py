@@ -16,6 +16,9 @@ from .config import TrainConfig
 from .model import ActorCritic
 
 FORMAT_VERSION = 1
+#: What a policy export keeps: the model, how it was trained, and its learning curve.
+POLICY_KEYS = ("format_version", "config", "observation_size", "action_count", "model")
+POLICY_KEYS += ("update", "agent_steps", "progress")
 
 
 @dataclass
@@ -82,8 +85,22 @@ def load_model(payload: dict[str, Any]) -> tuple[ActorCritic, TrainConfig]:
     return model, config
 
 
+def export_policy(source: str | Path, target: str | Path) -> None:
+    """Copy a checkpoint without the optimiser and RNG states: enough to evaluate, not to resume."""
+    payload = read_checkpoint(source)
+    kept = {key: payload[key] for key in POLICY_KEYS if key in payload}
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=target.name + ".", suffix=".tmp", dir=target.parent)
+    with os.fdopen(handle, "wb") as file:
+        torch.save(kept, file)
+    os.replace(temporary, target)
+
+
 def restore_state(payload: dict[str, Any], state: TrainState) -> None:
     """Load weights, optimiser, RNGs and counters into ``state``."""
+    if "optimizer" not in payload:
+        raise ValueError("--resume: this file is a policy export (no optimiser state); it cannot be resumed")
     state.model.load_state_dict(payload["model"])
     state.optimizer.load_state_dict(payload["optimizer"])
     state.generator.set_state(payload["generator"])
