@@ -59,3 +59,9 @@ def test_a_run_dir_that_holds_a_run_is_not_overwritten(tmp_path, capsys):
     (tmp_path / "checkpoint.pt").write_bytes(b"")
     assert train_cli.main(["--run-dir", str(tmp_path)]) == 2
     assert "--resume continues it, --force starts over" in capsys.readouterr().err
+
+
+def test_a_world_override_the_server_refuses_is_reported(server_address, tmp_path, capsys):
+    args = ["--env", server_address, "--run-dir", str(tmp_path), "--no-progress", "--env.world", "{ray_count: 0}"]
+    assert train_cli.main(args) == 1
+    assert "ray_count" in capsys.readouterr().err

@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+from swarmnav import SwarmnavError
+
 from ..checkpoint import read_checkpoint
 from ..config import ConfigError, add_override_arguments, load_config, overrides_from_args
 from ..train import CHECKPOINT_NAME, train
@@ -54,7 +56,11 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    result = train(config, run_dir, args.env, resume=args.resume, progress=not args.no_progress)
+    try:
+        result = train(config, run_dir, args.env, resume=args.resume, progress=not args.no_progress)
+    except (SwarmnavError, ValueError) as error:  # a server refused a request, or a bad checkpoint
+        print(f"swarmnav-train: {error}", file=sys.stderr)
+        return 1
     print(
         f"swarmnav-train: {result.updates} updates, {result.agent_steps:,} agent-steps in "
         f"{result.seconds:.0f} s; checkpoint {result.checkpoint}"
