@@ -10,13 +10,13 @@ import torch
 from swarmnav_server.cli import bench
 from swarmnav_trainer.checkpoint import read_checkpoint
 from swarmnav_trainer.reporting import PROGRESS_NAME, read_progress
-from swarmnav_trainer.train import CHECKPOINT_NAME, CONFIG_NAME, train
+from swarmnav_trainer.train import BEST_MIN_TRIALS, BEST_NAME, CHECKPOINT_NAME, CONFIG_NAME, train
 from trainer_configs import tiny_config
 
 
 def test_reward_rises_when_collecting_from_two_servers(make_server, tmp_path):
     addresses = [make_server().address, make_server().address]
-    config = tiny_config(total_steps=30 * 528)
+    config = tiny_config(total_steps=55 * 528)
     config.env.sessions = 1
     result = train(config, tmp_path, addresses, progress=False)
     rows = read_progress(tmp_path / PROGRESS_NAME)
@@ -28,6 +28,11 @@ def test_reward_rises_when_collecting_from_two_servers(make_server, tmp_path):
     assert np.nanmean(success[-3:]) > np.nanmean(success[:3])
     assert (tmp_path / CONFIG_NAME).exists() and (tmp_path / CHECKPOINT_NAME).exists()
     assert list((tmp_path / "tb").iterdir()), "TensorBoard event file"
+    # best.pt holds the update whose 50-update success rate was highest (once 50 were done)
+    best = read_checkpoint(tmp_path / BEST_NAME)
+    windowed = [r["charts/success_rate"] for r in rows[49:] if r["charts/trials"] >= BEST_MIN_TRIALS]
+    assert best["best_success_rate"] == max(windowed)
+    assert rows[best["update"] - 1]["charts/success_rate"] == max(windowed)
 
 
 def test_resume_continues_exactly(server_address, tmp_path):

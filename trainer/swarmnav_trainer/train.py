@@ -25,6 +25,8 @@ from .rollout import Collector, Rollout
 
 CHECKPOINT_NAME = "checkpoint.pt"
 CONFIG_NAME = "config.yaml"
+BEST_NAME = "best.pt"  # the checkpoint whose recent success rate was highest
+BEST_MIN_TRIALS = 200  # trials in the 50-update window before a best is kept
 
 
 @dataclass(frozen=True)
@@ -110,6 +112,7 @@ class TrainingLoop:
         self.recent_trials: deque[np.ndarray] = deque(maxlen=50)  # trials of the last 50 updates
         self.recent_returns: deque[np.ndarray] = deque(maxlen=50)
         history = payload.get("progress", []) if payload is not None else []
+        self.best_success_rate = payload.get("best_success_rate", -1.0) if payload is not None else -1.0
         self.reporter = Reporter(run_dir, config.run.total_steps, self.state.agent_steps, progress, history)
 
     def run(self, max_updates: int | None) -> None:
@@ -118,7 +121,9 @@ class TrainingLoop:
         run, updates = self.config.run, 0
         try:
             while self.state.agent_steps < run.total_steps:
-                self.reporter.log(self.state.update + 1, *self.update())
+                agent_steps, figures = self.update()
+                self.reporter.log(self.state.update, agent_steps, figures)
+                self.keep_best(figures)
                 updates += 1
                 minutes = (time.perf_counter() - started) / 60
                 last = (
@@ -165,11 +170,20 @@ class TrainingLoop:
         }
         return state.agent_steps, figures
 
+    def keep_best(self, figures: dict[str, float]) -> None:
+        """Save ``best.pt`` when the success rate over the last 50 updates is the highest yet."""
+        success = figures["charts/success_rate"]
+        window_full = len(self.recent_trials) == self.recent_trials.maxlen
+        if window_full and figures["charts/trials"] >= BEST_MIN_TRIALS and success > self.best_success_rate:
+            self.best_success_rate = success
+            save_checkpoint(self.run_dir / BEST_NAME, self.state, self.config, self._extra())
+
+    def _extra(self) -> dict:
+        return {"progress": self.reporter.history, "best_success_rate": self.best_success_rate}
+
     def checkpoint(self, reset: bool) -> None:
         """Save; unless this is the end, re-seed the sessions so ``--resume`` continues exactly."""
-        save_checkpoint(
-            self.run_dir / CHECKPOINT_NAME, self.state, self.config, {"progress": self.reporter.history}
-        )
+        save_checkpoint(self.run_dir / CHECKPOINT_NAME, self.state, self.config, self._extra())
         if reset:
             reset_sessions(self.clients, self.config, self.state.update)
             self.collector.reset_state()
