@@ -62,6 +62,14 @@ def test_a_run_dir_that_holds_a_run_is_not_overwritten(tmp_path, capsys):
 
 
 def test_a_world_override_the_server_refuses_is_reported(server_address, tmp_path, capsys):
-    args = ["--env", server_address, "--run-dir", str(tmp_path), "--no-progress", "--env.world", "{ray_count: 0}"]
+    args = [
+        "--env",
+        server_address,
+        "--run-dir",
+        str(tmp_path),
+        "--no-progress",
+        "--env.world",
+        "{ray_count: 0}",
+    ]
     assert train_cli.main(args) == 1
     assert "ray_count" in capsys.readouterr().err
