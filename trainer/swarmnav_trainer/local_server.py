@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import ctypes
 import queue
+import signal
 import subprocess
 import sys
 import threading
@@ -10,6 +12,7 @@ from collections.abc import Sequence
 from types import TracebackType
 
 READY_PREFIX = "swarmnav-server listening on "
+PR_SET_PDEATHSIG = 1  # prctl option: the signal a child gets when its parent exits
 
 
 class LocalServer:
@@ -31,7 +34,9 @@ class LocalServer:
             "0",
             *extra_args,
         ]
-        self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.process = subprocess.Popen(
+            command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_die_with_parent
+        )
         self.address = self._wait_ready(startup_timeout_s)
 
     def _wait_ready(self, timeout_s: float) -> str:
@@ -78,3 +83,12 @@ class LocalServer:
         self, kind: type[BaseException] | None, value: BaseException | None, traceback: TracebackType | None
     ) -> None:
         self.stop()
+
+
+_LIBC = ctypes.CDLL(None) if sys.platform.startswith("linux") else None  # loaded before any fork
+
+
+def _die_with_parent() -> None:
+    """In the child, before exec: Linux sends it SIGTERM when the trainer dies, however it dies."""
+    if _LIBC is not None:
+        _LIBC.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)

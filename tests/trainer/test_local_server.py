@@ -1,0 +1,64 @@
+"""The embedded server never outlives the trainer that started it."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from trainer_configs import tiny_config
+
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+
+
+def children(pid: int) -> list[int]:
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def wait_until(condition, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.1)
+    return False
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["sigterm", "sigkill"])
+def test_the_local_server_stops_with_the_trainer(tmp_path, sig):
+    config = tiny_config(total_steps=10**9)
+    (tmp_path / "tiny.yaml").write_text(json.dumps(config.to_dict()), encoding="utf-8")
+    command = [sys.executable, "-m", "swarmnav_trainer.cli.train", "--config", str(tmp_path / "tiny.yaml"),
+               "--run-dir", str(tmp_path / "run"), "--no-progress"]  # fmt: skip
+    trainer = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        assert wait_until(lambda: (tmp_path / "run" / "progress.csv").exists(), 120), "training never started"
+        (server,) = children(trainer.pid)
+        os.kill(trainer.pid, sig)
+        trainer.wait(timeout=30)
+        assert wait_until(lambda: not alive(server), 15), "the local server outlived the trainer"
+    finally:
+        if trainer.poll() is None:
+            trainer.kill()
+            trainer.wait()
