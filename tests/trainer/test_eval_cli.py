@@ -74,3 +74,17 @@ def test_tables_put_ours_beside_the_papers_rows(tmp_path, capsys):
     assert "| 30 | paper: 4 FC | 0.969 | 1.177 / – | 0.030 |" in text
     assert "| 30 | **ours: navigate** |" in text
     assert json.loads(out.read_text())["four_wall"]["navigate"]["30"]["trials"] == 10
+
+
+def test_the_committed_checkpoint_beats_navigate(capsys):
+    from pathlib import Path
+
+    checkpoint = Path(__file__).resolve().parents[2] / "checkpoints" / "basic-hybrid-4fc.pt"
+    args = ["--scenario", "basic", "--agents", "80", "--trials", "300", "--json"]
+    assert eval_cli.main(["--checkpoint", str(checkpoint), *args]) == 0
+    (trained,) = json.loads(capsys.readouterr().out)["results"]
+    assert eval_cli.main(["--policy", "navigate", *args]) == 0
+    (navigate,) = json.loads(capsys.readouterr().out)["results"]
+    assert trained["trials"] == navigate["trials"] == 300
+    assert trained["success_rate"] > navigate["success_rate"] + 0.3
+    assert trained["collision_rate"] < navigate["collision_rate"] - 0.3

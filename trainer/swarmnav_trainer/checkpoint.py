@@ -57,7 +57,7 @@ def save_checkpoint(path: str | Path, state: TrainState, config: TrainConfig, ex
             torch.save(payload, file)
             file.flush()
             os.fsync(file.fileno())
-        os.replace(temporary, path)
+        _publish(temporary, path)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
@@ -94,7 +94,15 @@ def export_policy(source: str | Path, target: str | Path) -> None:
     handle, temporary = tempfile.mkstemp(prefix=target.name + ".", suffix=".tmp", dir=target.parent)
     with os.fdopen(handle, "wb") as file:
         torch.save(kept, file)
-    os.replace(temporary, target)
+    _publish(temporary, target)
+
+
+def _publish(temporary: str, path: Path) -> None:
+    """Give the temporary file the usual permissions (mkstemp makes it 0600), then rename it."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(temporary, 0o666 & ~umask)
+    os.replace(temporary, path)
 
 
 def restore_state(payload: dict[str, Any], state: TrainState) -> None:
