@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -15,6 +16,7 @@ def measure_training(
     config: TrainConfig, addresses: Sequence[str] = (), updates: int = 20, warmup: int = 3
 ) -> dict:
     """Run ``warmup + updates`` PPO updates; figures are over the last ``updates``."""
+    config = copy.deepcopy(config)
     config.run.total_steps = max(config.run.total_steps, (updates + warmup + 1) * config.ppo.buffer_size * 2)
     config.run.checkpoint_every = 10**9
     with tempfile.TemporaryDirectory(prefix="swarmnav-bench-train-") as run_dir:

@@ -17,8 +17,16 @@ from .model import ActorCritic
 
 FORMAT_VERSION = 1
 #: What a policy export keeps: the model, how it was trained, and its learning curve.
-POLICY_KEYS = ("format_version", "config", "observation_size", "action_count", "model")
-POLICY_KEYS += ("update", "agent_steps", "progress")
+POLICY_KEYS = (
+    "format_version",
+    "config",
+    "observation_size",
+    "action_count",
+    "model",
+    "update",
+    "agent_steps",
+    "progress",
+)
 
 
 @dataclass
