@@ -1,4 +1,4 @@
-# A one-minute run that shows the whole loop (a small arena, few agents, small networks).
+# A short run that shows the whole loop (a small arena, few agents, small networks).
 env:
   scenario: basic
   agents: 8
