@@ -245,14 +245,9 @@ def _step_kernel(trial_state: tuple, step_state: tuple, restart: tuple, status: 
         max_steps, mask_a0, agents, basis, sense_params, with_goal, observations, seen, rewards,
         close_buffers,
     ) = step_state  # fmt: skip
-    replan = False
-    for a in range(actions.shape[0]):
-        act = actions[a]
-        if act < 0 or act >= ACTION_COUNT or (mask_a0 and act == NAVIGATE):
-            return INVALID_ACTIONS
-        replan |= deviated[a] and act == NAVIGATE
-    if replan:
-        return REPLAN
+    code = _check_actions(actions, deviated, mask_a0)
+    if code != 0:
+        return code
     ended = _advance(
         positions, previous, headings, actions, waypoints, waypoint_count, waypoint_next, moved,
         velocity, deviated, goals, trial_steps, travelled, static, advance_params, max_steps,
