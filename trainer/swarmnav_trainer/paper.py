@@ -9,9 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from swarmnav_server.cli.scenarios import resolve_scenario
-from swarmnav_server.sim.evaluation import evaluate
 
-from .policies import LoadedPolicy
+from .policies import LoadedPolicy, evaluate_policy
 
 
 @dataclass(frozen=True)
@@ -72,11 +71,7 @@ for _scenario, _n, _method, *_figures in PAPER_ROWS:
 
 
 def measure(policy: LoadedPolicy, scenario: str, agents: int, trials: int, seed: int, max_steps: int) -> dict:
-    act = policy.start()
-    result = evaluate(
-        act, resolve_scenario(scenario), agents, trials, policy.world_config, 1, seed, max_steps,
-        trials_ended=getattr(act, "trials_ended", None),
-    )  # fmt: skip
+    result = evaluate_policy(policy, resolve_scenario(scenario), agents, trials, 1, seed, max_steps)
     return {"steps": result.steps, **result.summary.as_dict()}
 
 

@@ -9,7 +9,9 @@ from typing import Any
 
 import numpy as np
 from swarmnav_server.sim.config import WorldConfig
+from swarmnav_server.sim.evaluation import EvaluationResult, evaluate
 from swarmnav_server.sim.policies import Policy, make_policy
+from swarmnav_server.sim.scenario import Scenario
 
 from .stacking import ObservationStack
 
@@ -26,6 +28,21 @@ class LoadedPolicy:
     start: Callable[[], Policy]
     world_config: WorldConfig
     progress: list[dict]  # learning curve rows of a checkpoint (empty for built-ins)
+
+
+def evaluate_policy(
+    policy: LoadedPolicy,
+    scenario: Scenario,
+    agents: int,
+    trials: int,
+    worlds: int = 1,
+    seed: int = 0,
+    max_steps: int = 1_000_000,
+) -> EvaluationResult:
+    """The paper's protocol for ``policy`` in its own world config, with a fresh start."""
+    act = policy.start()
+    trials_ended = getattr(act, "trials_ended", None)
+    return evaluate(act, scenario, agents, trials, policy.world_config, worlds, seed, max_steps, trials_ended)
 
 
 def builtin_policy(name: str, seed: int = 0) -> LoadedPolicy:

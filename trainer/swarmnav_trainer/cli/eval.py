@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 from swarmnav_server.cli.scenarios import resolve_scenario
-from swarmnav_server.sim.evaluation import EvaluationResult, evaluate, markdown_table
+from swarmnav_server.sim.evaluation import EvaluationResult, markdown_table
 from swarmnav_server.sim.policies import POLICY_NAMES
 from swarmnav_server.sim.world import World
 
-from ..policies import LoadedPolicy, builtin_policy, checkpoint_policy
+from ..policies import LoadedPolicy, builtin_policy, checkpoint_policy, evaluate_policy
 
 
 def agent_counts(text: str) -> list[int]:
@@ -60,14 +60,6 @@ def load_policy(args: argparse.Namespace) -> LoadedPolicy:
     if args.checkpoint:
         return checkpoint_policy(args.checkpoint, greedy=not args.sample, seed=args.seed)
     return builtin_policy(args.policy or "navigate", args.seed)
-
-
-def run_protocol(policy: LoadedPolicy, scenario, agents: int, args: argparse.Namespace) -> EvaluationResult:
-    act = policy.start()
-    return evaluate(
-        act, scenario, agents, args.trials, policy.world_config, args.worlds, args.seed, args.max_steps,
-        trials_ended=getattr(act, "trials_ended", None),
-    )  # fmt: skip
 
 
 def result_rows(results: list[EvaluationResult]) -> list[dict]:
@@ -125,7 +117,10 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as error:
         print(f"swarmnav-eval: {error}", file=sys.stderr)
         return 2
-    results = [run_protocol(policy, scenario, n, args) for n in (args.agents or [scenario.agent_count])]
+    results = [
+        evaluate_policy(policy, scenario, n, args.trials, args.worlds, args.seed, args.max_steps)
+        for n in (args.agents or [scenario.agent_count])
+    ]
     if args.out:
         write_outputs(Path(args.out), policy, scenario, results, args.seed)
     if args.json:
