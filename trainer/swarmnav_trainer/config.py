@@ -97,18 +97,18 @@ class TrainConfig:
             values = {}
         if not isinstance(values, dict):
             raise ConfigError(f"{source}: expected a mapping of sections, got {type(values).__name__}")
-        sections = {f.name: f for f in dataclasses.fields(cls)}
+        sections = _section_types()
         unknown = sorted(set(values) - set(sections))
         if unknown:
             raise ConfigError(f"{source}: unknown section {unknown[0]!r} (known: {', '.join(sections)})")
-        built = {}
-        for name, section_type in _section_types().items():
-            built[name] = _build_section(section_type, values.get(name) or {}, name)
-        return cls(**built)
+        return cls(
+            **{name: _build_section(kind, values.get(name) or {}, name) for name, kind in sections.items()}
+        )
 
 
 def _section_types() -> dict[str, type]:
-    return {"env": EnvConfig, "model": ModelConfig, "ppo": PPOConfig, "run": RunConfig}
+    """Section name → its dataclass, in TrainConfig's field order."""
+    return typing.get_type_hints(TrainConfig)
 
 
 def _build_section(section_type: type, values: Any, name: str) -> Any:

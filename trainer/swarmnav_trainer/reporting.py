@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from swarmnav import Outcome
+from swarmnav_server.sim.metrics import empty_trials, summarize
 
 PROGRESS_NAME = "progress.csv"
 
@@ -23,26 +23,19 @@ BAR_FIGURES = {
 
 
 def trial_metrics(trials: np.ndarray, returns: np.ndarray) -> dict[str, float]:
-    """Success / collision rate, EDP and mean return of ``trials`` (swarmnav.TRIAL_DTYPE)."""
-    nan = float("nan")
-    if len(trials) == 0:
-        return {
-            "charts/trials": 0,
-            "charts/success_rate": nan,
-            "charts/collision_rate": nan,
-            "charts/edp": nan,
-            "charts/trial_return": nan,
-        }
-    outcome = trials["outcome"]
-    arrived = trials[outcome == Outcome.ARRIVED]
-    edp = (arrived["travelled_distance"] - arrived["shortest_length"]) / arrived["shortest_length"]
-    collided = np.isin(outcome, (Outcome.COLLIDED_AGENT, Outcome.COLLIDED_STATIC))
+    """Success / collision rate, EDP and mean return of ``trials`` (swarmnav.TRIAL_DTYPE),
+    by the simulator's own definitions (`swarmnav_server.sim.metrics.summarize`)."""
+    records = empty_trials(len(trials))
+    records["shortest_length"] = trials["shortest_length"]
+    records["travelled"] = trials["travelled_distance"]
+    records["outcome"] = trials["outcome"]
+    summary = summarize(records)
     return {
-        "charts/trials": len(trials),
-        "charts/success_rate": len(arrived) / len(trials),
-        "charts/collision_rate": float(collided.mean()),
-        "charts/edp": float(edp.mean()) if len(edp) else nan,
-        "charts/trial_return": float(returns.mean()) if len(returns) else nan,
+        "charts/trials": summary.trials,
+        "charts/success_rate": summary.success_rate,
+        "charts/collision_rate": summary.collision_rate,
+        "charts/edp": summary.edp_mean,
+        "charts/trial_return": float(returns.mean()) if len(returns) else float("nan"),
     }
 
 
