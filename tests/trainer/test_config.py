@@ -56,9 +56,11 @@ def test_a_missing_config_file_is_reported(tmp_path, capsys):
 
 
 def test_a_run_dir_that_holds_a_run_is_not_overwritten(tmp_path, capsys):
-    (tmp_path / "checkpoint.pt").write_bytes(b"")
+    (tmp_path / "checkpoint.pt").write_bytes(b"earlier run")
     assert train_cli.main(["--run-dir", str(tmp_path)]) == 2
     assert "--resume continues it, --force starts over" in capsys.readouterr().err
+    assert (tmp_path / "checkpoint.pt").read_bytes() == b"earlier run"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["checkpoint.pt"]
 
 
 def test_a_world_override_the_server_refuses_is_reported(server_address, tmp_path, capsys):

@@ -88,3 +88,10 @@ def test_the_committed_checkpoint_beats_navigate(capsys):
     assert trained["trials"] == navigate["trials"] == 300
     assert trained["success_rate"] > navigate["success_rate"] + 0.3
     assert trained["collision_rate"] < navigate["collision_rate"] - 0.3
+
+
+def test_tables_refuse_a_trial_count_below_one():
+    from swarmnav_trainer.cli import tables
+
+    with pytest.raises(SystemExit):
+        tables.main(["--navigate", "--trials", "0"])

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ..paper import PAPER, markdown, measure
 from ..policies import LoadedPolicy, builtin_policy, checkpoint_policy
+from .eval import positive_int
 
 
 def parser() -> argparse.ArgumentParser:
@@ -22,8 +23,8 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--navigate", action="store_true", help="add the built-in navigate policy")
     p.add_argument("--scenario", action="append", default=None, help="only these scenarios")
-    p.add_argument("--trials", type=int, default=20000, help="trials per row (the paper's protocol)")
-    p.add_argument("--max-steps", type=int, default=200_000, help="steps per row at most")
+    p.add_argument("--trials", type=positive_int, default=20000, help="trials per row (the paper's protocol)")
+    p.add_argument("--max-steps", type=positive_int, default=200_000, help="steps per row at most")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", help="also write every figure to this JSON file")
     return p  # fmt: skip
