@@ -195,3 +195,13 @@ def test_the_command_refuses_a_bad_option_and_a_busy_port(server):
     )  # fmt: skip
     assert busy.returncode == 1 and busy.stdout == ""
     assert str(server.port) in busy.stderr
+
+
+def test_a_burst_of_signals_still_shuts_down(start_server_process):
+    # a signal handler that sets an Event can deadlock when a second signal lands while
+    # the first holds the Event's lock; the server waits for its signals with sigwait
+    proc = start_server_process()
+    for _ in range(200):
+        proc.process.send_signal(signal.SIGTERM)
+    assert proc.process.wait(timeout=15) == 0, proc.logs()
+    assert "SIGTERM received, shutting down" in proc.logs()

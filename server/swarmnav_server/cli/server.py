@@ -10,13 +10,14 @@ from __future__ import annotations
 import argparse
 import logging
 import signal
+import socket
 import sys
-import threading
 
 from ..service.server import ServerOptions, SimulatorServer
 
 DEFAULTS = ServerOptions()
 LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
+SHUTDOWN_SIGNALS = {signal.SIGTERM, signal.SIGINT}
 
 
 def _positive_int(text: str) -> int:
@@ -82,18 +83,22 @@ def options_from(args: argparse.Namespace) -> ServerOptions:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format=LOG_FORMAT)
-    stop = threading.Event()
-    for signum in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(signum, lambda *_: stop.set())
+    # The handlers do nothing in Python; the signal's number reaches `wakeup` through
+    # set_wakeup_fd. (A handler that set an Event could deadlock: it runs on the main
+    # thread, maybe while that thread holds the Event's lock inside wait().)
+    wakeup, notify = socket.socketpair()
+    notify.setblocking(False)
+    signal.set_wakeup_fd(notify.fileno(), warn_on_full_buffer=False)
+    for signum in SHUTDOWN_SIGNALS:
+        signal.signal(signum, lambda *_: None)
     try:
         server = SimulatorServer(options_from(args)).start()
     except (RuntimeError, OSError, ValueError) as exc:
         print(f"swarmnav-server: {exc}", file=sys.stderr)
         return 1
     print(f"swarmnav-server listening on {server.address}", flush=True)
-    while not stop.wait(1.0):
-        pass
-    logging.getLogger(__name__).info("signal received, shutting down")
+    received = wakeup.recv(1)[0]
+    logging.getLogger(__name__).info("%s received, shutting down", signal.Signals(received).name)
     server.stop()
     return 0
 
