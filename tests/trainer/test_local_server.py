@@ -1,4 +1,4 @@
-"""The embedded server never outlives the trainer that started it."""
+"""The embedded server never outlives the trainer that started it; SIGTERM ends a run cleanly."""
 
 from __future__ import annotations
 
@@ -56,8 +56,13 @@ def test_the_local_server_stops_with_the_trainer(tmp_path, sig):
         assert wait_until(lambda: (tmp_path / "run" / "progress.csv").exists(), 120), "training never started"
         (server,) = children(trainer.pid)
         os.kill(trainer.pid, sig)
-        trainer.wait(timeout=30)
+        code = trainer.wait(timeout=30)
         assert wait_until(lambda: not alive(server), 15), "the local server outlived the trainer"
+        if sig == signal.SIGTERM:  # the run ends after the update in progress, with a checkpoint
+            assert code == 128 + signal.SIGTERM
+            assert (tmp_path / "run" / "checkpoint.pt").exists()
+        else:
+            assert code == -signal.SIGKILL
     finally:
         if trainer.poll() is None:
             trainer.kill()

@@ -6,7 +6,7 @@ import contextlib
 import math
 import time
 from collections import deque
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -115,8 +115,9 @@ class TrainingLoop:
         self.best_success_rate = payload.get("best_success_rate", -1.0) if payload is not None else -1.0
         self.reporter = Reporter(run_dir, config.run.total_steps, self.state.agent_steps, progress, history)
 
-    def run(self, max_updates: int | None) -> None:
-        """Update until the step budget, the time budget or ``max_updates`` is spent."""
+    def run(self, max_updates: int | None, should_stop: Callable[[], bool]) -> None:
+        """Update until the step budget, the time budget or ``max_updates`` is spent, or
+        ``should_stop()`` (asked after each update) says so."""
         started = time.perf_counter()
         run, updates = self.config.run, 0
         try:
@@ -130,6 +131,7 @@ class TrainingLoop:
                     self.state.agent_steps >= run.total_steps
                     or (run.max_minutes > 0 and minutes >= run.max_minutes)
                     or (max_updates is not None and updates >= max_updates)
+                    or should_stop()
                 )
                 if last or self.state.update % run.checkpoint_every == 0:
                     self.checkpoint(reset=not last)
@@ -197,6 +199,7 @@ def train(
     resume: bool = False,
     progress: bool = True,
     max_updates: int | None = None,
+    should_stop: Callable[[], bool] = lambda: False,
 ) -> TrainResult:
     """Train until ``run.total_steps`` agent-steps (or ``run.max_minutes``, or
     ``max_updates`` more updates); returns where the final checkpoint is.
@@ -212,7 +215,7 @@ def train(
     started = time.perf_counter()
     with open_sessions(config, addresses) as clients:
         loop = TrainingLoop(config, clients, run_dir, payload, progress)
-        loop.run(max_updates)
+        loop.run(max_updates, should_stop)
     state = loop.state
     return TrainResult(
         state.update, state.agent_steps, time.perf_counter() - started, run_dir / CHECKPOINT_NAME

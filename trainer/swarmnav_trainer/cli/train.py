@@ -36,22 +36,43 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def _exit_on_sigterm(signum: int, frame: object) -> None:
-    raise SystemExit(128 + signum)  # unwinds, so the local server and sessions are closed
+class _StopOnSignal:
+    """SIGTERM / SIGINT: the first ends the run after the update in progress (with a
+    checkpoint, the sessions and the local server closed); a second exits at once.
+
+    The handler only sets a flag: raising inside gRPC's or threading's code could leave
+    a lock held and the shutdown waiting on it.
+    """
+
+    signals = (signal.SIGTERM, signal.SIGINT)
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+
+    def __call__(self, signum: int, frame: object) -> None:
+        if self.received is not None:
+            raise SystemExit(128 + signum)
+        self.received = signum
+
+    def requested(self) -> bool:
+        return self.received is not None
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    stop = _StopOnSignal()
     if threading.current_thread() is not threading.main_thread():
-        return run(args)
-    previous = signal.signal(signal.SIGTERM, _exit_on_sigterm)
+        return run(args, stop)
+    previous = {signum: signal.signal(signum, stop) for signum in stop.signals}
     try:
-        return run(args)
+        code = run(args, stop)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    return 128 + stop.received if stop.received is not None and code == 0 else code
 
 
-def run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace, stop: _StopOnSignal) -> int:
     overrides = overrides_from_args(args)
     try:
         if args.resume:
@@ -73,7 +94,14 @@ def run(args: argparse.Namespace) -> int:
         )
         return 2
     try:
-        result = train(config, run_dir, args.env, resume=args.resume, progress=not args.no_progress)
+        result = train(
+            config,
+            run_dir,
+            args.env,
+            resume=args.resume,
+            progress=not args.no_progress,
+            should_stop=stop.requested,
+        )
     except (SwarmnavError, ValueError) as error:  # a server refused a request, or a bad checkpoint
         print(f"swarmnav-train: {error}", file=sys.stderr)
         return 1
