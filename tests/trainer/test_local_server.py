@@ -45,24 +45,33 @@ def wait_until(condition, timeout_s: float) -> bool:
     return False
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["sigterm", "sigkill"])
-def test_the_local_server_stops_with_the_trainer(tmp_path, sig):
+@pytest.mark.parametrize(
+    ("sig", "whole_group"),
+    [(signal.SIGTERM, False), (signal.SIGKILL, False), (signal.SIGINT, True)],
+    ids=["sigterm", "sigkill", "ctrl-c-to-the-process-group"],
+)
+def test_the_local_server_stops_with_the_trainer(tmp_path, sig, whole_group):
     config = tiny_config(total_steps=10**9)
     (tmp_path / "tiny.yaml").write_text(json.dumps(config.to_dict()), encoding="utf-8")
     command = [sys.executable, "-m", "swarmnav_trainer.cli.train", "--config", str(tmp_path / "tiny.yaml"),
                "--run-dir", str(tmp_path / "run"), "--no-progress"]  # fmt: skip
-    trainer = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    trainer = subprocess.Popen(
+        command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=whole_group
+    )
     try:
         assert wait_until(lambda: (tmp_path / "run" / "progress.csv").exists(), 120), "training never started"
         (server,) = children(trainer.pid)
-        os.kill(trainer.pid, sig)
+        if whole_group:  # as a terminal's Ctrl-C does
+            os.killpg(trainer.pid, sig)
+        else:
+            os.kill(trainer.pid, sig)
         code = trainer.wait(timeout=30)
         assert wait_until(lambda: not alive(server), 15), "the local server outlived the trainer"
-        if sig == signal.SIGTERM:  # the run ends after the update in progress, with a checkpoint
-            assert code == 128 + signal.SIGTERM
-            assert (tmp_path / "run" / "checkpoint.pt").exists()
-        else:
+        if sig == signal.SIGKILL:
             assert code == -signal.SIGKILL
+        else:  # the run ends after the update in progress, with a checkpoint
+            assert code == 128 + sig
+            assert (tmp_path / "run" / "checkpoint.pt").exists()
     finally:
         if trainer.poll() is None:
             trainer.kill()

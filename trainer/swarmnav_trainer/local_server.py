@@ -35,7 +35,12 @@ class LocalServer:
             *extra_args,
         ]
         self.process = subprocess.Popen(
-            command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_die_with_parent
+            command,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,  # a terminal's Ctrl-C reaches the trainer only; it stops the server
+            preexec_fn=_die_with_parent,
         )
         self.address = self._wait_ready(startup_timeout_s)
 
