@@ -7,6 +7,7 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
+from .addresses import expand_addresses
 from .config import TrainConfig
 from .reporting import PROGRESS_NAME, read_progress
 from .train import train
@@ -17,6 +18,7 @@ def measure_training(
 ) -> dict:
     """Run ``warmup + updates`` PPO updates; figures are over the last ``updates``."""
     config = copy.deepcopy(config)
+    addresses = expand_addresses(addresses)
     config.run.total_steps = max(config.run.total_steps, (updates + warmup + 1) * config.ppo.buffer_size * 2)
     config.run.checkpoint_every = 10**9
     with tempfile.TemporaryDirectory(prefix="swarmnav-bench-train-") as run_dir:

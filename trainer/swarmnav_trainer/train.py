@@ -14,6 +14,7 @@ import numpy as np
 import torch
 from swarmnav import Client
 
+from .addresses import expand_addresses
 from .advantages import gae
 from .checkpoint import TrainState, read_checkpoint, restore_state, save_checkpoint
 from .config import TrainConfig, dump_yaml
@@ -64,7 +65,12 @@ def reset_sessions(clients: Sequence[Client], config: TrainConfig, update: int) 
 
 @contextlib.contextmanager
 def open_sessions(config: TrainConfig, addresses: Sequence[str]) -> Iterator[list[Client]]:
-    """``env.sessions`` streaming sessions on each address (a local server when none)."""
+    """``env.sessions`` streaming sessions on each address (a local server when none).
+
+    Addresses are ``HOST:PORT`` or ``dns:///NAME:PORT`` (one server per address the
+    name resolves to; see `expand_addresses`).
+    """
+    addresses = expand_addresses(addresses)
     with contextlib.ExitStack() as stack:
         if not addresses:
             addresses = [stack.enter_context(LocalServer()).address]

@@ -426,9 +426,14 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
 
 
 def scenarios_dir() -> Path:
-    """Where builtin scenarios live: $SWARMNAV_SCENARIOS, else <repo>/scenarios."""
+    """Where builtin scenarios live: $SWARMNAV_SCENARIOS, else the copy an installed
+    package carries (``swarmnav_server/scenarios``), else ``<repo>/scenarios``."""
     env = os.environ.get("SWARMNAV_SCENARIOS")
-    return Path(env) if env else Path(__file__).resolve().parents[3] / "scenarios"
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve()
+    installed = here.parents[1] / "scenarios"
+    return installed if installed.is_dir() else here.parents[3] / "scenarios"
 
 
 def builtin_scenarios() -> dict[str, Scenario]:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from swarmnav import SwarmnavError
 
+from ..addresses import AddressError, expand_addresses
 from ..checkpoint import read_checkpoint
 from ..config import ConfigError, add_override_arguments, load_config, overrides_from_args
 from ..train import CHECKPOINT_NAME, train
@@ -24,7 +25,8 @@ def parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="HOST:PORT",
-        help="a server to collect from; repeat for several; none = start a local server",
+        help="a server to collect from; repeat for several; dns:///NAME:PORT = every address "
+        "NAME resolves to (e.g. the replicas of a scaled compose service); none = start a local server",
     )
     p.add_argument(
         "--run-dir", help="where checkpoints, logs and the resolved config go (default runs/NAME-TIME)"
@@ -94,10 +96,18 @@ def run(args: argparse.Namespace, stop: _StopOnSignal) -> int:
         )
         return 2
     try:
+        addresses = expand_addresses(args.env)
+    except AddressError as error:
+        print(f"swarmnav-train: {error}", file=sys.stderr)
+        return 2
+    if addresses:
+        servers = ", ".join(addresses)
+        print(f"swarmnav-train: collecting from {len(addresses)} server(s): {servers}", flush=True)
+    try:
         result = train(
             config,
             run_dir,
-            args.env,
+            addresses,
             resume=args.resume,
             progress=not args.no_progress,
             should_stop=stop.requested,

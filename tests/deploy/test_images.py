@@ -1,0 +1,87 @@
+"""The Dockerfile: its install steps are the README's commands, and the server image's
+steps, run on the host from exactly the files it copies, give a server without torch
+that its own CMD starts and its own HEALTHCHECK finds healthy."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from deploy_files import REPO, Stage, dockerfile_stages, exec_form, healthcheck_command
+from processes import Service, environment, free_port, succeeds, wait_until
+
+STAGES = dockerfile_stages(REPO / "Dockerfile")
+README = (REPO / "README.md").read_text(encoding="utf-8")
+SKIPPED_BY_CONTEXT = shutil.ignore_patterns("__pycache__", "*.pyc", "node_modules", "*.egg-info")
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.replace("\\\n", " ").split())
+
+
+def _install_steps(stage: Stage) -> list[str]:
+    return [run for run in stage.all("RUN") if "pip install" in run]
+
+
+def test_the_images_are_a_server_without_torch_and_a_trainer() -> None:
+    assert {"base", "server", "trainer"} <= set(STAGES)
+    server, trainer = STAGES["server"], STAGES["trainer"]
+    assert server.base == trainer.base == "base"
+    assert exec_form(server.last("CMD")) == ["swarmnav-server", "--host", "0.0.0.0", "--port", "50051"]
+    assert healthcheck_command(server.last("HEALTHCHECK"))[0] == "swarmnav-health"
+    assert all("torch" not in run and "[trainer]" not in run for run in _install_steps(STAGES["base"]))
+    assert any("'.[trainer]'" in run for run in _install_steps(trainer))
+    assert "USER swarmnav" in [f"USER {user}" for user in server.all("USER")]
+
+
+@pytest.mark.parametrize("stage", ["base", "trainer"])
+def test_install_steps_are_the_readme_commands(stage: str) -> None:
+    steps = _install_steps(STAGES[stage])
+    assert steps
+    readme = _one_line(README)
+    for step in steps:
+        assert _one_line(step) in readme, f"Dockerfile step not in README: {step}"
+
+
+def test_server_image_steps_give_a_healthy_server_without_torch(tmp_path: Path) -> None:
+    base, server = STAGES["base"], STAGES["server"]
+    context = tmp_path / "opt-swarmnav"  # the image's WORKDIR
+    assert base.last("WORKDIR") == "/opt/swarmnav"
+    for copy in base.all("COPY"):
+        *sources, destination = copy.split()
+        for source in sources:
+            target = context / destination / Path(source).name if destination.endswith("/") else context / destination
+            if (REPO / source).is_dir():
+                shutil.copytree(REPO / source, target, ignore=SKIPPED_BY_CONTEXT)
+            else:
+                target.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(REPO / source, target)
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
+    env = environment(venv / "bin")
+    for step in _install_steps(base):
+        done = subprocess.run(["bash", "-c", step], cwd=context, env=env, capture_output=True, text=True,
+                              timeout=600)  # fmt: skip
+        assert done.returncode == 0, f"{step}\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
+
+    python = str(venv / "bin" / "python")
+    probe = "import importlib.util as u; print(u.find_spec('torch') is None)"
+    assert subprocess.run([python, "-c", probe], capture_output=True, text=True, env=env).stdout.strip() == "True"
+
+    port = free_port()  # the CMD as written, then loopback flags (argparse: the last one wins)
+    command = [*exec_form(server.last("CMD")), "--host", "127.0.0.1", "--port", str(port)]
+    health = [word.replace(":50051", f":{port}") for word in healthcheck_command(server.last("HEALTHCHECK"))]
+    running = Service(command, env, tmp_path)  # not the checkout: only what was installed
+    try:
+        wait_until(lambda: succeeds(health, env, tmp_path), running, "server image CMD")
+        scenarios = subprocess.run(
+            [python, "-c", "import sys, swarmnav; c = swarmnav.Client(sys.argv[1]); "
+             "print(' '.join(s.name for s in c.list_scenarios())); c.close()", f"127.0.0.1:{port}"],
+            cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+        assert scenarios.stdout.split() == sorted(p.stem for p in (REPO / "scenarios").glob("*.yaml")), scenarios
+    finally:
+        assert running.stop() == 0
