@@ -51,7 +51,8 @@ class Service:
         except subprocess.TimeoutExpired:
             self.process.kill()
             self.process.wait(timeout=10)
-            raise AssertionError(f"{self.argv[0]} ignored SIGTERM for {timeout} s:\n{self.output()}") from None
+            message = f"{self.argv[0]} ignored SIGTERM for {timeout} s:\n{self.output()}"
+            raise AssertionError(message) from None
         finally:
             self.log.close()
 

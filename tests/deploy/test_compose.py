@@ -43,7 +43,8 @@ def test_the_schema_check_catches_a_broken_file(compose: dict) -> None:
     broken = json.loads(json.dumps(compose))
     broken["services"]["sim"]["helthcheck"] = broken["services"]["sim"].pop("healthcheck")
     broken["services"]["trainer"]["depends_on"] = 7
-    paths = {"/".join(map(str, e.absolute_path)) for e in jsonschema.Draft7Validator(schema).iter_errors(broken)}
+    errors = jsonschema.Draft7Validator(schema).iter_errors(broken)
+    paths = {"/".join(map(str, e.absolute_path)) for e in errors}
     assert {"services/sim", "services/trainer/depends_on"} <= paths
 
 

@@ -53,7 +53,9 @@ def test_server_image_steps_give_a_healthy_server_without_torch(tmp_path: Path) 
     for copy in base.all("COPY"):
         *sources, destination = copy.split()
         for source in sources:
-            target = context / destination / Path(source).name if destination.endswith("/") else context / destination
+            target = context / destination
+            if destination.endswith("/"):
+                target = target / Path(source).name
             if (REPO / source).is_dir():
                 shutil.copytree(REPO / source, target, ignore=SKIPPED_BY_CONTEXT)
             else:
@@ -69,7 +71,8 @@ def test_server_image_steps_give_a_healthy_server_without_torch(tmp_path: Path) 
 
     python = str(venv / "bin" / "python")
     probe = "import importlib.util as u; print(u.find_spec('torch') is None)"
-    assert subprocess.run([python, "-c", probe], capture_output=True, text=True, env=env).stdout.strip() == "True"
+    found = subprocess.run([python, "-c", probe], capture_output=True, text=True, env=env)
+    assert found.stdout.strip() == "True", "torch is in the server image"
 
     port = free_port()  # the CMD as written, then loopback flags (argparse: the last one wins)
     command = [*exec_form(server.last("CMD")), "--host", "127.0.0.1", "--port", str(port)]
@@ -82,6 +85,7 @@ def test_server_image_steps_give_a_healthy_server_without_torch(tmp_path: Path) 
              "print(' '.join(s.name for s in c.list_scenarios())); c.close()", f"127.0.0.1:{port}"],
             cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60,
         )  # fmt: skip
-        assert scenarios.stdout.split() == sorted(p.stem for p in (REPO / "scenarios").glob("*.yaml")), scenarios
+        builtin = sorted(path.stem for path in (REPO / "scenarios").glob("*.yaml"))
+        assert scenarios.stdout.split() == builtin, scenarios
     finally:
         assert running.stop() == 0
