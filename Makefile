@@ -1,9 +1,12 @@
-# `make test` builds .venv and node_modules from nothing, installs everything and runs every test.
+# `make test` builds .venv and both node_modules from nothing, installs everything and runs every
+# test: pytest, then the Node.js client's `node --test` suite against a real server.
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 NODE_STAMP := node_modules/.installed-stamp
+NODE_CLIENT := clients/node
+NODE_CLIENT_STAMP := $(NODE_CLIENT)/node_modules/.installed-stamp
 EXTRAS := server,gymnasium,pettingzoo,trainer,dev
 
 .PHONY: install test lint proto bench train clean
@@ -18,7 +21,11 @@ $(NODE_STAMP): package.json package-lock.json
 	npm ci --no-audit --no-fund
 	touch $(NODE_STAMP)
 
-install: $(STAMP) $(NODE_STAMP)
+$(NODE_CLIENT_STAMP): $(NODE_CLIENT)/package.json $(NODE_CLIENT)/package-lock.json
+	cd $(NODE_CLIENT) && npm ci --no-audit --no-fund
+	touch $(NODE_CLIENT_STAMP)
+
+install: $(STAMP) $(NODE_STAMP) $(NODE_CLIENT_STAMP)
 
 lint: install
 	$(VENV)/bin/ruff check .
@@ -29,6 +36,7 @@ proto: install
 
 test: lint
 	$(PY) -m pytest -q
+	cd $(NODE_CLIENT) && SWARMNAV_SERVER=$(CURDIR)/$(VENV)/bin/swarmnav-server npm test
 
 train: install
 	$(VENV)/bin/swarmnav-train --config configs/basic.yaml --run-dir runs/basic
@@ -37,4 +45,4 @@ bench: install
 	$(VENV)/bin/swarmnav-bench sim --scenario basic --agents 80 --worlds 1
 
 clean:
-	rm -rf $(VENV) node_modules .pytest_cache
+	rm -rf $(VENV) node_modules $(NODE_CLIENT)/node_modules .pytest_cache

@@ -39,8 +39,13 @@ def trial_metrics(trials: np.ndarray, returns: np.ndarray) -> dict[str, float]:
     }
 
 
+#: Without a bar (``--no-progress``, container logs), one line per this many updates.
+LINE_EVERY = 10
+
+
 class Reporter:
-    """Writes each update's figures to TensorBoard (``tb/``), ``progress.csv`` and a bar."""
+    """Writes each update's figures to TensorBoard (``tb/``), ``progress.csv`` and a bar
+    (or, without one, a plain line every `LINE_EVERY` updates on stdout)."""
 
     def __init__(
         self, run_dir: Path, total_steps: int, start_steps: int, progress: bool, history: list[dict[str, Any]]
@@ -65,6 +70,7 @@ class Reporter:
                 total=total_steps, initial=start_steps, unit="agent-step", unit_scale=True, dynamic_ncols=True
             )
         self._last_steps = start_steps
+        self._total_steps = total_steps
 
     def log(self, update: int, agent_steps: int, figures: dict[str, float]) -> None:
         row = {"update": update, "agent_steps": agent_steps, **figures}
@@ -78,6 +84,9 @@ class Reporter:
             self.bar.set_postfix(
                 {label: f"{figures[key]:.3g}" for key, label in BAR_FIGURES.items()}, refresh=False
             )
+        elif update % LINE_EVERY == 0:
+            shown = " ".join(f"{label} {figures[key]:.3g}" for key, label in BAR_FIGURES.items())
+            print(f"update {update}: {agent_steps:,}/{self._total_steps:,} agent-steps, {shown}", flush=True)
         self._last_steps = agent_steps
 
     def _append_csv(self, row: dict[str, Any]) -> None:
