@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -24,14 +25,20 @@ from .sim import time_steps
 
 @contextmanager
 def _process(command: list[str], ready_prefix: str) -> Iterator[str]:
-    """Start a server process, yield the address it prints, stop it afterwards."""
-    proc = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    """Start a server process, yield the address it prints, stop it afterwards.
+
+    Its log goes to a temporary file, shown only when it fails to start.
+    """
+    log = tempfile.TemporaryFile("w+", encoding="utf-8")
+    proc = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True)
     try:
         line = proc.stdout.readline()
         if not line.startswith(ready_prefix):
-            raise RuntimeError(f"{command[0]}: unexpected first line {line!r}")
+            log.seek(0)
+            raise RuntimeError(f"{command[0]}: unexpected first line {line!r}:\n{log.read()[-4000:]}")
         yield line.rsplit(" ", 1)[1].strip()
     finally:
+        log.close()
         proc.terminate()
         try:
             proc.wait(timeout=10)

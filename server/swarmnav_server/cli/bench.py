@@ -10,6 +10,20 @@ from ..sim.policies import POLICY_NAMES
 from .scenarios import resolve_scenario
 
 
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="swarmnav-bench", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -28,6 +42,18 @@ def parser() -> argparse.ArgumentParser:
     grpc.add_argument("--wide-worlds", type=int, default=16, help="W compared against --worlds")
     grpc.add_argument("--seconds", type=float, default=2.0, help="time spent per measurement")
     grpc.add_argument("--json", action="store_true", help="print one JSON object")
+    load = sub.add_parser("load", help="concurrent sessions against one server: throughput, latency, errors")
+    load.add_argument("--clients", type=_positive_int, default=16, help="client processes, one session each")
+    load.add_argument("--seconds", type=_positive_float, default=30.0, help="length of the load window")
+    load.add_argument("--baseline-seconds", type=_positive_float, default=10.0,
+                      help="length of the one-client baseline")
+    load.add_argument("--agents", type=_positive_int, default=80)
+    load.add_argument("--worlds", type=_positive_int, default=1)
+    load.add_argument("--scenario", default="basic")
+    load.add_argument("--streaming", action="store_true", help="StreamSteps instead of unary Step")
+    load.add_argument("--address", default=None, metavar="HOST:PORT",
+                      help="an existing server (default: start one on loopback)")
+    load.add_argument("--json", action="store_true", help="print one JSON object")
     train = sub.add_parser("train", help="trainer agent-steps/s, collection + PPO updates (needs torch)")
     train.add_argument("--config", default=None, help="trainer YAML config (default: the paper's)")
     train.add_argument("--env", action="append", default=[], metavar="HOST:PORT",
@@ -78,6 +104,15 @@ def main(argv: list[str] | None = None) -> int:
 
         result = grpc.run(args.agents, args.worlds, args.wide_worlds, args.seconds)
         print(json.dumps(result) if args.json else grpc.report(result))
+    elif args.command == "load":
+        from ..bench import load
+
+        settings = load.LoadSettings(
+            clients=args.clients, seconds=args.seconds, agents=args.agents, worlds=args.worlds,
+            scenario=args.scenario, streaming=args.streaming, baseline_seconds=args.baseline_seconds,
+        )  # fmt: skip
+        result = load.run(settings, args.address)
+        print(json.dumps(result) if args.json else load.report(result))
     elif args.command == "train":
         from swarmnav_trainer.bench import measure_training, report
         from swarmnav_trainer.config import load_config
