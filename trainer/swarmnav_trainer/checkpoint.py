@@ -1,7 +1,13 @@
-"""Checkpoints: everything a run needs to continue exactly, written atomically."""
+"""Checkpoints: everything a run needs to continue exactly, written atomically.
+
+A save goes to a temporary file that is renamed over the checkpoint once complete, so a
+process killed mid-save leaves the previous checkpoint intact (and a stray ``*.tmp``,
+removed by the next run in that directory).
+"""
 
 from __future__ import annotations
 
+import glob
 import os
 import random
 import tempfile
@@ -69,6 +75,13 @@ def save_checkpoint(path: str | Path, state: TrainState, config: TrainConfig, ex
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+
+
+def remove_partial_writes(path: str | Path) -> None:
+    """Delete the temporary files that a process killed while saving ``path`` left beside it."""
+    path = Path(path)
+    for temporary in path.parent.glob(f"{glob.escape(path.name)}.*.tmp"):
+        temporary.unlink(missing_ok=True)
 
 
 def read_checkpoint(path: str | Path) -> dict[str, Any]:

@@ -34,6 +34,7 @@ class EnvConfig:
     observation_dtype: Literal["float32", "float16", "uint8"] = "float32"
     world: dict[str, Any] = field(default_factory=dict)  # WorldConfig overrides sent in Reset
     timeout_s: float = 30.0  # deadline of each gRPC call
+    reconnect_timeout_s: float = 300.0  # how long a lost server may take to come back (0 = fail at once)
 
 
 @dataclass
@@ -192,6 +193,7 @@ def validate(config: TrainConfig) -> None:
         "ppo.max_grad_norm": config.ppo.max_grad_norm,
         "run.max_minutes": config.run.max_minutes,
         "env.arena_size": config.env.arena_size,
+        "env.reconnect_timeout_s": config.env.reconnect_timeout_s,
     }.items():
         if not value >= 0.0:
             raise ConfigError(f"{name}: must be >= 0, got {value!r}")

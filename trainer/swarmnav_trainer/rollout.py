@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import torch
-from swarmnav import TRIAL_DTYPE, Client, DecisionSteps, TerminalSteps
+from swarmnav import TRIAL_DTYPE, Client, DecisionSteps, SwarmnavError, TerminalSteps
 
 from .model import ActorCritic
 from .ppo import Batch
@@ -94,6 +94,14 @@ def transition_results(
     return rewards, dones
 
 
+class StepError(SwarmnavError):
+    """A session's step failed (code and details are the client's); ``target`` is its server."""
+
+    def __init__(self, target: str, error: SwarmnavError) -> None:
+        super().__init__(error.code, error.details)
+        self.target = target
+
+
 @dataclass
 class CollectStats:
     """What the environments reported during one collection."""
@@ -151,7 +159,11 @@ class Collector:
         self._returns[:] = 0.0
 
     def collect(self, rollout: Rollout) -> CollectStats:
-        """Fill ``rollout`` with ``rollout.steps`` steps of every session."""
+        """Fill ``rollout`` with ``rollout.steps`` steps of every session.
+
+        A failed step raises `StepError`; the collector is then unusable until every
+        session is reset and :meth:`reset_state` is called.
+        """
         stats = CollectStats()
         for t in range(rollout.steps):
             for index in range(len(self.clients)):
@@ -181,7 +193,10 @@ class Collector:
 
     def _receive(self, index: int, rollout: Rollout, t: int, stats: CollectStats) -> None:
         client, sl, stack = self.clients[index], self._slices[index], self._stacks[index]
-        decision, terminal = client.recv()
+        try:
+            decision, terminal = client.recv()
+        except SwarmnavError as error:
+            raise StepError(client.target, error) from error
         if not np.array_equal(decision.agent_id, self._decisions[index].agent_id):
             raise RuntimeError(f"session {client.session_id}: the set of deciding agents changed")
         terminal_rows = np.searchsorted(decision.agent_id, terminal.agent_id)

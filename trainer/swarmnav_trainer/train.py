@@ -1,33 +1,59 @@
-"""The training loop: sessions → rollout → GAE → PPO update → logs and checkpoints."""
+"""The training loop: sessions → rollout → GAE → PPO update → logs and checkpoints.
+
+A server that dies and comes back costs the rollout in progress, not the run: when a
+step fails with UNAVAILABLE, NOT_FOUND (a restarted server does not know the session) or
+a broken stream, the rollout is dropped, every session is reset (a new session where the
+old one is gone), retrying with backoff for up to ``env.reconnect_timeout_s``, and the
+rollout is collected again (sessions reset after a fault get seeds of their own, see
+`session_seed`). After that budget the run ends with `ReconnectTimeoutError` and a
+checkpoint of the last completed update.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import math
+import sys
 import time
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import grpc
 import numpy as np
 import torch
-from swarmnav import Client
+from swarmnav import Client, SwarmnavError, UnavailableError
 
 from .addresses import expand_addresses
 from .advantages import gae
-from .checkpoint import TrainState, read_checkpoint, restore_state, save_checkpoint
+from .checkpoint import TrainState, read_checkpoint, remove_partial_writes, restore_state, save_checkpoint
 from .config import TrainConfig, dump_yaml
 from .local_server import LocalServer
 from .model import ActorCritic
 from .ppo import ppo_update
 from .reporting import Reporter, trial_metrics
-from .rollout import Collector, Rollout
+from .rollout import Collector, CollectStats, Rollout, StepError
 
 CHECKPOINT_NAME = "checkpoint.pt"
 CONFIG_NAME = "config.yaml"
 BEST_NAME = "best.pt"  # the checkpoint whose recent success rate was highest
 BEST_MIN_TRIALS = 200  # trials in the 50-update window before a best is kept
+#: Step or reset failures after which a session is reopened: the server is down or
+#: restarting, it does not know the session (restarted), or the step stream broke.
+_CODE = grpc.StatusCode
+RECONNECT_CODES = frozenset({_CODE.UNAVAILABLE, _CODE.NOT_FOUND, _CODE.UNKNOWN, _CODE.CANCELLED})
+BACKOFF_FIRST_S = 0.25  # wait before the second reconnect attempt; doubled after each
+BACKOFF_MAX_S = 2.0
+FAULT_SEED_STRIDE = 2_654_435_761  # ≈ 2**32 / golden ratio: reconnect seeds keep clear of checkpoint seeds
+
+
+class ReconnectTimeoutError(UnavailableError):
+    """A lost server did not come back within ``env.reconnect_timeout_s``."""
+
+
+class _StopRequested(Exception):
+    """``should_stop()`` said so while waiting for a lost server."""
 
 
 @dataclass(frozen=True)
@@ -38,9 +64,15 @@ class TrainResult:
     checkpoint: Path
 
 
-def session_seed(run_seed: int, update: int, session: int) -> int:
-    """Seed of one session's Reset at an update boundary (resets happen at checkpoints)."""
-    return (run_seed * 1_000_003 + update * 7_919 + session) % 2**32
+def session_seed(run_seed: int, update: int, session: int, faults: int = 0) -> int:
+    """Seed of one session's Reset at an update boundary.
+
+    Resets happen at checkpoints (``faults`` = 0, so ``--resume`` continues exactly) and
+    after this process's ``faults``-th lost rollout, whose seeds differ from every
+    checkpoint's: a reconnect neither replays the episodes of a checkpoint reset nor
+    those of an earlier reconnect at the same update.
+    """
+    return (run_seed * 1_000_003 + update * 7_919 + session + faults * FAULT_SEED_STRIDE) % 2**32
 
 
 def world_overrides(config: TrainConfig) -> dict:
@@ -50,17 +82,25 @@ def world_overrides(config: TrainConfig) -> dict:
     return overrides
 
 
+def reset_session(client: Client, config: TrainConfig, seed: int) -> None:
+    client.reset(
+        config.env.scenario,
+        agent_count=config.env.agents,
+        world_count=config.env.worlds,
+        seed=seed,
+        config=world_overrides(config),
+        observation_dtype=config.env.observation_dtype,
+        arena_size=config.env.arena_size or None,
+    )
+
+
 def reset_sessions(clients: Sequence[Client], config: TrainConfig, update: int) -> None:
     for index, client in enumerate(clients):
-        client.reset(
-            config.env.scenario,
-            agent_count=config.env.agents,
-            world_count=config.env.worlds,
-            seed=session_seed(config.run.seed, update, index),
-            config=world_overrides(config),
-            observation_dtype=config.env.observation_dtype,
-            arena_size=config.env.arena_size or None,
-        )
+        reset_session(client, config, session_seed(config.run.seed, update, index))
+
+
+def log(message: str) -> None:
+    print(f"swarmnav-train: {message}", file=sys.stderr, flush=True)
 
 
 @contextlib.contextmanager
@@ -77,9 +117,16 @@ def open_sessions(config: TrainConfig, addresses: Sequence[str]) -> Iterator[lis
         clients = []
         for address in addresses:
             for _ in range(config.env.sessions):
-                client = stack.enter_context(Client(address, timeout=config.env.timeout_s, streaming=True))
+                client = Client(address, timeout=config.env.timeout_s, streaming=True)
+                stack.callback(_close_quietly, client)
                 clients.append(client)
         yield clients
+
+
+def _close_quietly(client: Client) -> None:
+    """Close a session; one on a server that is gone is dropped (or expires) there anyway."""
+    with contextlib.suppress(SwarmnavError):
+        client.close()
 
 
 def make_state(config: TrainConfig, observation_size: int, action_count: int) -> TrainState:
@@ -120,12 +167,15 @@ class TrainingLoop:
         history = payload.get("progress", []) if payload is not None else []
         self.best_success_rate = payload.get("best_success_rate", -1.0) if payload is not None else -1.0
         self.reporter = Reporter(run_dir, config.run.total_steps, self.state.agent_steps, progress, history)
+        self.faults = 0  # rollouts dropped because a session was lost
+        self.should_stop: Callable[[], bool] = lambda: False
 
     def run(self, max_updates: int | None, should_stop: Callable[[], bool]) -> None:
         """Update until the step budget, the time budget or ``max_updates`` is spent, or
         ``should_stop()`` (asked after each update) says so."""
         started = time.perf_counter()
         run, updates = self.config.run, 0
+        self.should_stop = should_stop
         try:
             while self.state.agent_steps < run.total_steps:
                 agent_steps, figures = self.update()
@@ -143,6 +193,13 @@ class TrainingLoop:
                     self.checkpoint(reset=not last)
                 if last:
                     break
+        except _StopRequested:  # asked to stop while a server was down: keep what is done
+            self.save()
+        except ReconnectTimeoutError as error:
+            self.save()
+            path = self.run_dir / CHECKPOINT_NAME
+            details = f"{error.details}; {path} holds update {self.state.update}: --resume continues"
+            raise ReconnectTimeoutError(error.code, details) from None
         finally:
             self.reporter.close()
 
@@ -153,7 +210,7 @@ class TrainingLoop:
         lr = learning_rate(config, state.agent_steps)
         for group in state.optimizer.param_groups:
             group["lr"] = lr
-        stats = self.collector.collect(self.rollout)
+        stats = self.collect()
         collected = time.perf_counter()
         r = self.rollout
         advantages, returns = gae(
@@ -178,6 +235,65 @@ class TrainingLoop:
         }
         return state.agent_steps, figures
 
+    def collect(self) -> CollectStats:
+        """One rollout. A lost session drops the rollout in progress; once every session
+        is reset (reconnected) it is collected again from its start, so no transition
+        spans a restart and the action draws are those the dropped rollout made."""
+        generator = self.state.generator.get_state()
+        while True:
+            try:
+                return self.collector.collect(self.rollout)
+            except StepError as error:
+                if error.code not in RECONNECT_CODES:
+                    raise
+                down = {error.target: time.monotonic()}
+                log(f"{error.target} unavailable ({error}), reconnecting")
+                self.state.generator.set_state(generator)
+                self.faults += 1
+                self.reset_all(self.faults, down)
+
+    def reset_all(self, faults: int, down: dict[str, float] | None = None) -> None:
+        """Reset every session with the seeds of this update and ``faults``, then the collector.
+
+        A session whose server cannot be reached, or no longer knows it, is tried again
+        with backoff (a new session where the old one is gone) until its server has been
+        down ``env.reconnect_timeout_s``. ``down``: the servers lost so far, and since when.
+        """
+        down = {} if down is None else down
+        for index, client in enumerate(self.clients):
+            seed = session_seed(self.config.run.seed, self.state.update, index, faults)
+            delay = BACKOFF_FIRST_S
+            while True:
+                known = bool(client.session_id)
+                try:
+                    reset_session(client, self.config, seed)
+                    break
+                except SwarmnavError as error:
+                    gone = error.code == _CODE.NOT_FOUND
+                    if error.code not in RECONNECT_CODES or (gone and not known):
+                        raise
+                    if gone:  # the client has dropped the old id: the next reset opens a new session
+                        continue
+                    self._wait_for(client.target, error, down, delay)
+                    delay = min(2 * delay, BACKOFF_MAX_S)
+        for target, since in down.items():
+            log(f"{target} reconnected after {time.monotonic() - since:.1f} s")
+        self.collector.reset_state()
+
+    def _wait_for(self, target: str, error: SwarmnavError, down: dict[str, float], delay: float) -> None:
+        """Sleep ``delay`` (less at the end of the budget) before the next attempt on ``target``."""
+        if target not in down:
+            down[target] = time.monotonic()
+            log(f"{target} unavailable ({error}), reconnecting")
+        budget = self.config.env.reconnect_timeout_s
+        left = budget - (time.monotonic() - down[target])
+        if left <= 0:
+            gave_up = f"{target} did not come back within {budget:g} s (env.reconnect_timeout_s)"
+            raise ReconnectTimeoutError(_CODE.UNAVAILABLE, f"{gave_up}: {error}")
+        if self.should_stop():
+            raise _StopRequested
+        time.sleep(min(delay, left))
+
     def keep_best(self, figures: dict[str, float]) -> None:
         """Save ``best.pt`` when the success rate over the last 50 updates is the highest yet."""
         success = figures["charts/success_rate"]
@@ -189,12 +305,14 @@ class TrainingLoop:
     def _extra(self) -> dict:
         return {"progress": self.reporter.history, "best_success_rate": self.best_success_rate}
 
+    def save(self) -> None:
+        save_checkpoint(self.run_dir / CHECKPOINT_NAME, self.state, self.config, self._extra())
+
     def checkpoint(self, reset: bool) -> None:
         """Save; unless this is the end, re-seed the sessions so ``--resume`` continues exactly."""
-        save_checkpoint(self.run_dir / CHECKPOINT_NAME, self.state, self.config, self._extra())
+        self.save()
         if reset:
-            reset_sessions(self.clients, self.config, self.state.update)
-            self.collector.reset_state()
+            self.reset_all(faults=0)
 
 
 def train(
@@ -214,6 +332,8 @@ def train(
     """
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
+    for name in (CHECKPOINT_NAME, BEST_NAME):
+        remove_partial_writes(run_dir / name)
     payload = read_checkpoint(run_dir / CHECKPOINT_NAME) if resume else None
     (run_dir / CONFIG_NAME).write_text(dump_yaml(config), encoding="utf-8")
     if config.run.torch_threads:
