@@ -12,6 +12,7 @@ checkpoint of the last completed update.
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import math
 import sys
 import time
@@ -103,21 +104,33 @@ def log(message: str) -> None:
     print(f"swarmnav-train: {message}", file=sys.stderr, flush=True)
 
 
+#: `Client` keyword arguments for the remote servers' sessions: token_file, tls_ca,
+#: tls_server_name (`swarmnav-train --token-file/--tls-ca` set them around `train`). No
+#: part of TrainConfig: they never reach config.yaml or a checkpoint.
+CLIENT_SETTINGS: contextvars.ContextVar[dict] = contextvars.ContextVar("swarmnav_client_settings")
+
+
 @contextlib.contextmanager
-def open_sessions(config: TrainConfig, addresses: Sequence[str]) -> Iterator[list[Client]]:
+def open_sessions(
+    config: TrainConfig, addresses: Sequence[str], client_settings: dict | None = None
+) -> Iterator[list[Client]]:
     """``env.sessions`` streaming sessions on each address (a local server when none).
 
     Addresses are ``HOST:PORT`` or ``dns:///NAME:PORT`` (one server per address the
-    name resolves to; see `expand_addresses`).
+    name resolves to; see `expand_addresses`). ``client_settings`` (default:
+    `CLIENT_SETTINGS`) go to every remote server's `Client`; the local server's clients
+    take none (plaintext; a token only from the env, which the local server reads too).
     """
     addresses = expand_addresses(addresses)
+    settings = CLIENT_SETTINGS.get({}) if client_settings is None else client_settings
     with contextlib.ExitStack() as stack:
         if not addresses:
             addresses = [stack.enter_context(LocalServer()).address]
+            settings = {}
         clients = []
         for address in addresses:
             for _ in range(config.env.sessions):
-                client = Client(address, timeout=config.env.timeout_s, streaming=True)
+                client = Client(address, timeout=config.env.timeout_s, streaming=True, **settings)
                 stack.callback(_close_quietly, client)
                 clients.append(client)
         yield clients

@@ -6,6 +6,7 @@ const { SwarmnavError, errorFromRpc, status } = require('./errors');
 const { batchFromProto, behaviorSpecFromProto, scenarioFromProto, serverSpecFromProto } = require('./batches');
 const { resetRequest, stepRequest } = require('./requests');
 const { StepStream } = require('./stream');
+const { channelCredentials, resolveToken } = require('./credentials');
 
 /**
  * @typedef {object} ClientOptions
@@ -14,6 +15,14 @@ const { StepStream } = require('./stream');
  * @property {string} [protoDir] Folder holding swarmnav/v1/*.proto (default: env
  *   SWARMNAV_PROTO_DIR, else the repository's proto/).
  * @property {Record<string, unknown>} [channelOptions] Extra grpc-js channel options.
+ * @property {string} [token] The server's shared token, sent with every call as
+ *   `authorization: Bearer <token>`.
+ * @property {string} [tokenFile] A file holding the token instead (one line). With
+ *   neither: env SWARMNAV_TOKEN_FILE, then env SWARMNAV_TOKEN, else no token.
+ * @property {string} [tlsCa] Talk TLS, trusting the PEM CA certificate(s) in this file
+ *   (default: plaintext).
+ * @property {string} [tlsServerName] With tlsCa: the name the server's certificate must
+ *   hold, when it is not the host of the address.
  */
 
 /**
@@ -42,12 +51,17 @@ class SwarmnavClient {
   #streams = new Set();
   /** @type {Promise<void>|null} */
   #closing = null;
+  /** @type {string|null} Only here and in each call's metadata: never in a message. */
+  #token = null;
 
   /**
    * @param {string} address "host:port" of the server.
    * @param {ClientOptions} [options]
    */
-  constructor(address, { deadlineMs = 10000, protoDir, channelOptions = {} } = {}) {
+  constructor(
+    address,
+    { deadlineMs = 10000, protoDir, channelOptions = {}, token, tokenFile, tlsCa, tlsServerName } = {},
+  ) {
     if (typeof address !== 'string' || address === '') throw new TypeError('address: expected "host:port"');
     if (typeof deadlineMs !== 'number' || !(deadlineMs > 0)) {
       throw new RangeError(`deadlineMs: must be a number > 0 (Infinity for none), got ${deadlineMs}`);
@@ -56,11 +70,16 @@ class SwarmnavClient {
     this.address = address;
     /** @type {number} */
     this.deadlineMs = deadlineMs;
+    this.#token = resolveToken({ token, tokenFile });
+    const tls = channelCredentials({ tlsCa, tlsServerName });
+    /** @type {boolean} Whether the channel speaks TLS. */
+    this.tls = tlsCa !== undefined;
     this.#protocol = loadProtocol(protoDir);
     this.#methods = Object.keys(this.#protocol.definition['swarmnav.v1.SimulatorService']);
-    this.#stub = new this.#protocol.SimulatorService(address, grpc.credentials.createInsecure(), {
+    this.#stub = new this.#protocol.SimulatorService(address, tls.credentials, {
       'grpc.max_receive_message_length': -1,
       'grpc.max_send_message_length': -1,
+      ...tls.channelOptions,
       ...channelOptions,
     });
   }
@@ -135,7 +154,7 @@ class SwarmnavClient {
   stream() {
     this.#requireSession();
     const sessionId = this.#sessionId;
-    const stream = new StepStream(this.#stub.StreamSteps(), {
+    const stream = new StepStream(this.#stub.StreamSteps(this.#metadata()), {
       deadlineMs: this.deadlineMs,
       buildRequest: (actions, agentIds) => stepRequest(sessionId, actions, agentIds, this.#agentCount),
     });
@@ -213,11 +232,19 @@ class SwarmnavClient {
   #unary(method, request) {
     const deadline = Number.isFinite(this.deadlineMs) ? Date.now() + this.deadlineMs : Infinity;
     return new Promise((resolve, reject) => {
-      this.#stub[method](request, { deadline }, (/** @type {any} */ error, /** @type {any} */ response) => {
+      const metadata = this.#metadata();
+      this.#stub[method](request, metadata, { deadline }, (/** @type {any} */ error, /** @type {any} */ response) => {
         if (error) reject(errorFromRpc(error));
         else resolve(response);
       });
     });
+  }
+
+  /** A fresh Metadata for one call: the token, when there is one. */
+  #metadata() {
+    const metadata = new grpc.Metadata();
+    if (this.#token !== null) metadata.set('authorization', `Bearer ${this.#token}`);
+    return metadata;
   }
 
   #checkOpen() {

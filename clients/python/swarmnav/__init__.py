@@ -16,6 +16,7 @@ from .errors import (
     NotFoundError,
     ResourceExhaustedError,
     SwarmnavError,
+    UnauthenticatedError,
     UnavailableError,
 )
 from .steps import (
@@ -57,6 +58,7 @@ __all__ = [
     "SwarmnavError",
     "TerminalStep",
     "TerminalSteps",
+    "UnauthenticatedError",
     "UnavailableError",
     "__version__",
 ]

@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import functools
+import os
 import queue
 import sys
 import threading
@@ -22,6 +23,7 @@ from typing import Any, TypeVar
 import grpc
 import numpy as np
 
+from .credentials import auth_metadata, open_channel, resolve_client_token
 from .errors import NotFoundError, SwarmnavError, error_from_rpc
 from .steps import (
     BehaviorSpec,
@@ -64,6 +66,14 @@ class Client:
             exponential backoff. Step is never retried (the server may have applied it).
         backoff: Seconds before the first retry; doubled after each.
         streaming: Step over one StreamSteps stream instead of unary Step calls.
+        token: The server's shared token, sent with every call as ``authorization:
+            Bearer <token>``.
+        token_file: A file holding the token instead (one line). With neither, env
+            ``SWARMNAV_TOKEN_FILE``, then env ``SWARMNAV_TOKEN``, else no token (see
+            `swarmnav.credentials`).
+        tls_ca: Talk TLS, trusting the PEM CA certificate(s) in this file; None = plaintext.
+        tls_server_name: The name the server's certificate must hold, when it is not the
+            host of ``target`` (e.g. a test certificate for ``localhost``).
 
     A call the server refuses raises a :class:`~swarmnav.errors.SwarmnavError` subclass
     with the server's message; a mistake seen before sending raises ``ValueError`` or
@@ -78,6 +88,10 @@ class Client:
         retries: int = 3,
         backoff: float = 0.1,
         streaming: bool = False,
+        token: str | None = None,
+        token_file: str | os.PathLike[str] | None = None,
+        tls_ca: str | os.PathLike[str] | None = None,
+        tls_server_name: str | None = None,
     ) -> None:
         if timeout is not None and not timeout > 0:
             raise ValueError(f"timeout: must be > 0 seconds or None, got {timeout!r}")
@@ -90,8 +104,13 @@ class Client:
         self.backoff = backoff
         self.streaming = streaming
         reconnect_ms = max(1, int(backoff * 500))
-        self._channel = grpc.insecure_channel(
+        # Only in the metadata: no attribute, repr or message holds the token.
+        self._metadata = auth_metadata(resolve_client_token(token, token_file))
+        self.tls = tls_ca is not None
+        self._channel = open_channel(
             target,
+            tls_ca=tls_ca,
+            tls_server_name=tls_server_name,
             options=[
                 ("grpc.max_receive_message_length", -1),
                 ("grpc.max_send_message_length", -1),
@@ -244,10 +263,12 @@ class Client:
         request = _step_request(self._session_id, array, streaming=self.streaming)
         if self.streaming:
             if self._stream is None:
-                self._stream = _StepStream(self._stub, self.timeout)
+                self._stream = _StepStream(self._stub, self.timeout, self._metadata)
             self._in_flight = self._stream.send(request)
         else:  # sent by recv: a blocking call costs far less in grpcio than a future
-            self._in_flight = functools.partial(self._stub.Step, request, timeout=self.timeout)
+            self._in_flight = functools.partial(
+                self._stub.Step, request, timeout=self.timeout, metadata=self._metadata
+            )
 
     def recv(self) -> tuple[DecisionSteps, TerminalSteps]:
         """Wait for the step :meth:`send` started; returns :meth:`get_steps`."""
@@ -258,7 +279,7 @@ class Client:
             response = wait()
         except grpc.RpcError as error:
             self._end_stream()
-            failure = error_from_rpc(error)
+            failure = _explained(error_from_rpc(error), self.tls)
             if isinstance(failure, NotFoundError):
                 self._forget_session()  # expired or closed on the server
             raise failure from error
@@ -314,10 +335,10 @@ class Client:
         attempt = 0
         while True:
             try:
-                return rpc(request, timeout=self.timeout)
+                return rpc(request, timeout=self.timeout, metadata=self._metadata)
             except grpc.RpcError as error:
                 if error.code() != grpc.StatusCode.UNAVAILABLE or attempt >= self.retries:
-                    raise error_from_rpc(error) from error
+                    raise _explained(error_from_rpc(error), self.tls) from error
             time.sleep(min(self.backoff * 2**attempt, _MAX_BACKOFF_S))
             attempt += 1
 
@@ -364,10 +385,15 @@ class _StepStream:
     once a wait has run past it (so a deadline fires up to an eighth of it late).
     """
 
-    def __init__(self, stub: simulator_pb2_grpc.SimulatorServiceStub, timeout: float | None):
+    def __init__(
+        self,
+        stub: simulator_pb2_grpc.SimulatorServiceStub,
+        timeout: float | None,
+        metadata: tuple[tuple[str, str], ...] = (),
+    ):
         self._timeout = timeout
         self._requests: queue.SimpleQueue[pb.StreamStepsRequest | None] = queue.SimpleQueue()
-        self._call = stub.StreamSteps(iter(self._requests.get, _END_OF_STREAM))
+        self._call = stub.StreamSteps(iter(self._requests.get, _END_OF_STREAM), metadata=metadata)
         self._lock = threading.Lock()
         self._deadline: float | None = None  # of the wait in progress
         self._expired = False
@@ -441,6 +467,24 @@ class _Deadline(grpc.RpcError):
 
     def details(self) -> str:
         return "no StreamSteps response within the client's timeout"
+
+
+def _explained(failure: SwarmnavError, tls: bool) -> SwarmnavError:
+    """``failure`` with a hint when an UNAVAILABLE looks like a TLS mismatch."""
+    if failure.code != grpc.StatusCode.UNAVAILABLE:
+        return failure
+    details = failure.details
+    if tls and any(s in details for s in ("handshake", "CERTIFICATE_VERIFY", "Hostname Verification")):
+        hint = (
+            "TLS failed: does tls_ca hold the CA that signed the server's certificate, and does "
+            "that certificate name the address's host (else set tls_server_name)? Does the "
+            "server speak TLS (--tls-cert)?"
+        )
+    elif not tls and "Socket closed" in details:
+        hint = "if the server speaks TLS (--tls-cert), connect with tls_ca"
+    else:
+        return failure
+    return type(failure)(failure.code, f"{details} [{hint}]")
 
 
 # --- requests (pure functions) --------------------------------------------------------

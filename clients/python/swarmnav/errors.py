@@ -49,6 +49,11 @@ class DeadlineExceededError(SwarmnavError):
     """The call did not finish within the client's timeout (DEADLINE_EXCEEDED)."""
 
 
+class UnauthenticatedError(SwarmnavError):
+    """The server needs a token and got none or a wrong one (UNAUTHENTICATED); give the
+    client ``token_file=`` (or env SWARMNAV_TOKEN_FILE)."""
+
+
 class InternalError(SwarmnavError):
     """The server failed while handling the request (INTERNAL)."""
 
@@ -61,6 +66,7 @@ _CLASSES: dict[grpc.StatusCode, type[SwarmnavError]] = {
     grpc.StatusCode.UNAVAILABLE: UnavailableError,
     grpc.StatusCode.DEADLINE_EXCEEDED: DeadlineExceededError,
     grpc.StatusCode.INTERNAL: InternalError,
+    grpc.StatusCode.UNAUTHENTICATED: UnauthenticatedError,
 }
 
 

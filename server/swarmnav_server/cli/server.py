@@ -3,17 +3,24 @@
 When ready it prints one line, ``swarmnav-server listening on HOST:PORT``, to stdout
 (``--port 0`` picks a free port); logs go to stderr. On SIGTERM or SIGINT it shuts down
 gracefully (see `swarmnav_server.service.server`) and exits 0.
+
+Security: ``--token-file`` (else env SWARMNAV_TOKEN_FILE, else env SWARMNAV_TOKEN) makes
+every rpc but the health service require ``authorization: Bearer <token>``;
+``--tls-cert``/``--tls-key`` serve TLS. Bound to anything but a loopback address without a
+token, the server warns on stderr that it is open to the network.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import socket
 import sys
 
-from ..service.server import ServerOptions, SimulatorServer
+from ..service.auth import load_tokens
+from ..service.server import ServerOptions, SimulatorServer, is_loopback
 
 DEFAULTS = ServerOptions()
 LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
@@ -63,6 +70,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--shutdown-grace-seconds", type=_positive_float,
                    default=DEFAULTS.shutdown_grace_seconds,
                    help="on SIGTERM/SIGINT, how long open calls may finish (default %(default)s)")
+    p.add_argument("--token-file", metavar="PATH",
+                   help="require a token: one per line, each accepted; a session belongs to its "
+                   "token (default: env SWARMNAV_TOKEN_FILE, else env SWARMNAV_TOKEN, else none)")
+    p.add_argument("--tls-cert", metavar="PATH", help="serve TLS with this PEM certificate chain")
+    p.add_argument("--tls-key", metavar="PATH", help="the PEM private key of --tls-cert")
     return p
 
 
@@ -77,7 +89,27 @@ def options_from(args: argparse.Namespace) -> ServerOptions:
         session_idle_timeout_seconds=args.session_idle_timeout_seconds,
         worker_threads=args.worker_threads,
         shutdown_grace_seconds=args.shutdown_grace_seconds,
+        tokens=load_tokens(args.token_file, os.environ),
+        tls_cert=args.tls_cert,
+        tls_key=args.tls_key,
     )
+
+
+def exposure_warning(options: ServerOptions, address: str) -> str | None:
+    """The one-line warning for a server that the network can reach unprotected, else None."""
+    if is_loopback(options.host):
+        return None
+    if options.tokens is None:
+        return (
+            f"swarmnav-server: warning: {address} is reachable from the network without "
+            "authentication; pass --token-file PATH (or bind --host 127.0.0.1)"
+        )
+    if options.tls_cert is None:
+        return (
+            f"swarmnav-server: warning: {address} is reachable from the network and its tokens "
+            "travel unencrypted; pass --tls-cert and --tls-key"
+        )
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -96,6 +128,9 @@ def main(argv: list[str] | None = None) -> int:
     except (RuntimeError, OSError, ValueError) as exc:
         print(f"swarmnav-server: {exc}", file=sys.stderr)
         return 1
+    warning = exposure_warning(server.options, server.address)
+    if warning:
+        print(warning, file=sys.stderr, flush=True)
     print(f"swarmnav-server listening on {server.address}", flush=True)
     received = wakeup.recv(1)[0]
     logging.getLogger(__name__).info("%s received, shutting down", signal.Signals(received).name)

@@ -3,25 +3,33 @@
 Shutdown is graceful: health turns NOT_SERVING first, new requests and new stream
 messages are refused UNAVAILABLE, steps in flight finish and are delivered, and only
 after ``shutdown_grace_seconds`` are calls still open (idle streams) cancelled.
+
+Security, both optional: with ``ServerOptions.tokens`` every rpc but the health service
+needs a shared token (`auth`), and each session belongs to the token that created it;
+with ``tls_cert`` and ``tls_key`` the port speaks TLS only.
 """
 
 from __future__ import annotations
 
+import ipaddress
 import logging
+import ssl
 import threading
 from collections.abc import Mapping
 from concurrent import futures
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
 import grpc
 from grpc_health.v1 import health, health_pb2, health_pb2_grpc
 from grpc_reflection.v1alpha import reflection
+from swarmnav.credentials import read_pem
 from swarmnav.v1 import simulator_pb2
 
 from ..sim.config import WorldConfig
 from ..sim.scenario import Scenario, builtin_scenarios
+from .auth import AuthInterceptor, Tokens, owner_of
 from .convert import Limits
 from .servicer import SimulatorServicer, add_to_server
 from .sessions import SessionStore
@@ -44,6 +52,10 @@ class ServerOptions:
     session_idle_timeout_seconds: float = 600.0
     worker_threads: int = 80  # each open StreamSteps holds one; more streams wait for one
     shutdown_grace_seconds: float = 5.0
+    #: The accepted tokens (`auth.load_tokens`); None = no authentication.
+    tokens: Tokens | None = field(default=None, compare=False)
+    tls_cert: str | None = None  # PEM certificate chain; with tls_key, the port speaks TLS only
+    tls_key: str | None = None  # PEM private key of tls_cert
 
     @property
     def limits(self) -> Limits:
@@ -65,6 +77,42 @@ def server_version() -> str:
 
 def host_port(host: str, port: int) -> str:
     return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+
+
+def is_loopback(host: str) -> bool:
+    """Whether binding ``host`` keeps the server on this machine: ``localhost`` or an IP
+    literal in 127.0.0.0/8 or ::1. Anything else (0.0.0.0, ::, a LAN address, another
+    name) may be reachable from the network."""
+    host = host.strip().strip("[]").lower()
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def server_credentials(cert: str | None, key: str | None) -> grpc.ServerCredentials | None:
+    """TLS credentials from a PEM certificate chain and its key (None when neither is given).
+
+    Raises:
+        ValueError: only one given, a file that cannot be read or is not PEM, or a key
+            that does not match the certificate.
+    """
+    if cert is None and key is None:
+        return None
+    if cert is None or key is None:
+        raise ValueError("--tls-cert and --tls-key: give both, or neither")
+    cert_pem = read_pem(cert, "--tls-cert", "CERTIFICATE")
+    key_pem = read_pem(key, "--tls-key", "PRIVATE KEY")
+    try:  # a clear error now rather than failed handshakes later
+        ssl.create_default_context(ssl.Purpose.CLIENT_AUTH).load_cert_chain(cert, key)
+    except ssl.SSLError as exc:
+        raise ValueError(
+            f"--tls-cert {cert}, --tls-key {key}: not a certificate chain and its private key "
+            f"({exc.reason or exc})"
+        ) from None
+    return grpc.ssl_server_credentials([(key_pem, cert_pem)])
 
 
 def scenario_definitions(scenarios: Mapping[str, Scenario]) -> dict[str, str]:
@@ -98,6 +146,7 @@ class SimulatorServer:
         default_config: WorldConfig | None = None,
     ) -> None:
         self.options = options
+        self._credentials = server_credentials(options.tls_cert, options.tls_key)
         scenarios = builtin_scenarios() if scenarios is None else scenarios
         self.sessions = SessionStore(options.max_sessions, options.session_idle_timeout_seconds)
         self.draining = threading.Event()
@@ -108,11 +157,13 @@ class SimulatorServer:
         servicer = SimulatorServicer(
             self.sessions, scenarios, scenario_definitions(scenarios),
             default_config or WorldConfig(), options.limits, server_version(), self.draining,
+            owner_of=owner_of(options.tokens),
         )  # fmt: skip
         self._grpc = grpc.server(
             futures.ThreadPoolExecutor(
                 max_workers=options.worker_threads, thread_name_prefix="swarmnav-rpc"
             ),
+            interceptors=[AuthInterceptor(options.tokens)] if options.tokens is not None else [],
             options=[
                 ("grpc.max_receive_message_length", options.max_message_bytes),
                 ("grpc.max_send_message_length", options.max_message_bytes),
@@ -139,14 +190,21 @@ class SimulatorServer:
             RuntimeError: the address cannot be bound.
         """
         target = host_port(self.options.host, self.options.port)
-        self.port = self._grpc.add_insecure_port(target)
+        if self._credentials is None:
+            self.port = self._grpc.add_insecure_port(target)
+        else:
+            self.port = self._grpc.add_secure_port(target, self._credentials)
         if not self.port:
             raise RuntimeError(f"cannot bind {target}")
         self._grpc.start()
         self.sessions.start_reaper()
         for name in ("", SERVICE_NAME):
             self.health.set(name, health_pb2.HealthCheckResponse.SERVING)
-        log.info("serving %s on %s", SERVICE_NAME, self.address)
+        log.info(
+            "serving %s on %s (%s, %s)", SERVICE_NAME, self.address,
+            "TLS" if self._credentials is not None else "plaintext",
+            f"{self.options.tokens!r} required" if self.options.tokens is not None else "no token",
+        )  # fmt: skip
         return self
 
     def stop(self, grace: float | None = None) -> None:

@@ -69,6 +69,8 @@ class SimulatorServicer(simulator_pb2_grpc.SimulatorServiceServicer):
         limits: the limits Reset enforces and GetSpec reports.
         server_version: the version GetSpec reports.
         draining: once set, every new request or stream message is refused UNAVAILABLE.
+        owner_of: the caller's owner label (`auth.owner_of`); a session is visible only to
+            the owner that created it. Default: everyone is "" (no authentication).
     """
 
     def __init__(
@@ -80,12 +82,14 @@ class SimulatorServicer(simulator_pb2_grpc.SimulatorServiceServicer):
         limits: Limits,
         server_version: str,
         draining: threading.Event,
+        owner_of: Callable[[grpc.ServicerContext], str] = lambda context: "",
     ) -> None:
         self._store = store
         self._scenarios = dict(scenarios)
         self._default_config = default_config
         self._limits = limits
         self._draining = draining
+        self._owner_of = owner_of
         self._spec = convert.get_spec_response(
             server_version, default_config, list(self._scenarios), limits
         )
@@ -113,18 +117,21 @@ class SimulatorServicer(simulator_pb2_grpc.SimulatorServiceServicer):
             params = convert.reset_params(
                 request, self._scenarios, self._default_config, self._limits
             )
-            return self._store.reset(params, request.session_id)
+            return self._store.reset(params, request.session_id, self._owner_of(context))
 
     def Step(self, request: pb.StepRequest, context: grpc.ServicerContext) -> bytes:
         """The serialized StepResponse: the session writes it directly (`add_to_server`)."""
         with self._refusals(context):
-            return self._store.step_response(request.session_id, request.actions)
+            return self._store.step_response(
+                request.session_id, request.actions, self._owner_of(context)
+            )
 
     def StreamSteps(
         self, request_iterator: Iterator[pb.StreamStepsRequest], context: grpc.ServicerContext
     ) -> Iterator[bytes]:
         """Serialized StreamStepsResponses, one per request."""
         with self._refusals(context):
+            owner = self._owner_of(context)
             session_id: str | None = None
             for request in request_iterator:
                 self._check_serving()
@@ -135,11 +142,11 @@ class SimulatorServicer(simulator_pb2_grpc.SimulatorServiceServicer):
                         f"session_id: {request.session_id[:64]!r} differs from {session_id!r}, "
                         "the session this stream started with"
                     )
-                yield self._store.step_response(session_id, request.actions)
+                yield self._store.step_response(session_id, request.actions, owner)
 
     def Close(self, request: pb.CloseRequest, context: grpc.ServicerContext) -> pb.CloseResponse:
         with self._refusals(context):
-            self._store.close(request.session_id)
+            self._store.close(request.session_id, self._owner_of(context))
             return pb.CloseResponse()
 
     def _check_serving(self) -> None:

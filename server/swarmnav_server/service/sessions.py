@@ -29,8 +29,11 @@ log = logging.getLogger(__name__)
 class Session:
     """One client's worlds; every method takes the session lock."""
 
-    def __init__(self, session_id: str, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self, session_id: str, clock: Callable[[], float] = time.monotonic, owner: str = ""
+    ) -> None:
         self.id = session_id
+        self.owner = owner  # the label of the token that created it ("" without auth)
         self.lock = threading.Lock()
         self.last_used = clock()
         self._world: World | None = None
@@ -137,8 +140,9 @@ class SessionStore:
         with self._lock:
             return len(self._sessions)
 
-    def create(self) -> Session:
-        """A new, not yet ready session under a fresh random id.
+    def create(self, owner: str = "") -> Session:
+        """A new, not yet ready session of ``owner`` under a fresh random id (uuid4: 122
+        bits from os.urandom, unguessable).
 
         Raises:
             RequestError: RESOURCE_EXHAUSTED when max_sessions are open.
@@ -151,15 +155,16 @@ class SessionStore:
                     f"session_id: no new session: {len(self._sessions)} of max_sessions "
                     f"{self.max_sessions} are open; close one or wait for idle ones to expire",
                 )
-            session = Session(uuid.uuid4().hex, self._clock)
+            session = Session(uuid.uuid4().hex, self._clock, owner)
             self._sessions[session.id] = session
             return session
 
-    def get(self, session_id: str) -> Session:
+    def get(self, session_id: str, owner: str = "") -> Session:
         """The open session ``session_id``, marked as used now.
 
         Raises:
-            RequestError: NOT_FOUND for an unknown, closed or expired session.
+            RequestError: NOT_FOUND for an unknown, closed or expired session, and for
+                one of another owner (the same answer: it does not exist for the caller).
         """
         now = self._clock()
         with self._lock:
@@ -167,7 +172,7 @@ class SessionStore:
             if session is not None and self._expired(session, now):
                 del self._sessions[session_id]
                 session = None
-            if session is None:
+            if session is None or session.owner != owner:
                 raise RequestError(grpc.StatusCode.NOT_FOUND, self._unknown(session_id))
             session.last_used = now
             return session
@@ -176,11 +181,13 @@ class SessionStore:
         """Mark ``session`` as used now (after a long operation)."""
         session.last_used = self._clock()
 
-    def close(self, session_id: str) -> None:
-        """Drop a session. Raises RequestError NOT_FOUND when it is not open."""
+    def close(self, session_id: str, owner: str = "") -> None:
+        """Drop a session. Raises RequestError NOT_FOUND when ``owner`` has no such session open."""
         with self._lock:
-            if self._sessions.pop(session_id, None) is None:
+            session = self._sessions.get(session_id)
+            if session is None or session.owner != owner:
                 raise RequestError(grpc.StatusCode.NOT_FOUND, self._unknown(session_id))
+            del self._sessions[session_id]
 
     def discard(self, session: Session) -> None:
         """Drop ``session`` if it is still the one stored under its id."""
@@ -188,13 +195,13 @@ class SessionStore:
             if self._sessions.get(session.id) is session:
                 del self._sessions[session.id]
 
-    def reset(self, params: ResetParams, session_id: str = "") -> pb.ResetResponse:
+    def reset(self, params: ResetParams, session_id: str = "", owner: str = "") -> pb.ResetResponse:
         """Reset session ``session_id`` in place, or a new one when it is empty.
 
         A failed Reset leaves an existing session as it was and creates no new one.
         """
         fresh = not session_id
-        session = self.create() if fresh else self.get(session_id)
+        session = self.create(owner) if fresh else self.get(session_id, owner)
         response = pb.ResetResponse()
         try:
             session.reset(params, response)
@@ -206,13 +213,16 @@ class SessionStore:
             self.touch(session)
         return response
 
-    def step(self, session_id: str, actions: pb.ActionBatch, target: pb.StepBatch) -> None:
+    def step(
+        self, session_id: str, actions: pb.ActionBatch, target: pb.StepBatch, owner: str = ""
+    ) -> None:
         """Step session ``session_id`` (see `Session.step`)."""
-        target.MergeFrom(pb.StepResponse.FromString(self.step_response(session_id, actions)).batch)
+        response = self.step_response(session_id, actions, owner)
+        target.MergeFrom(pb.StepResponse.FromString(response).batch)
 
-    def step_response(self, session_id: str, actions: pb.ActionBatch) -> bytes:
+    def step_response(self, session_id: str, actions: pb.ActionBatch, owner: str = "") -> bytes:
         """Step session ``session_id``; the serialized response (see `Session.step_response`)."""
-        session = self.get(session_id)
+        session = self.get(session_id, owner)
         try:
             return session.step_response(actions)
         finally:

@@ -1,4 +1,9 @@
-"""`swarmnav-train`: learn one shared policy with PPO against swarmnav servers over gRPC."""
+"""`swarmnav-train`: learn one shared policy with PPO against swarmnav servers over gRPC.
+
+Servers that require a token: --token-file PATH (else env SWARMNAV_TOKEN_FILE, else env
+SWARMNAV_TOKEN); servers that speak TLS: --tls-ca PATH. Neither is written to the run's
+config.yaml or checkpoints.
+"""
 
 from __future__ import annotations
 
@@ -10,11 +15,12 @@ import time
 from pathlib import Path
 
 from swarmnav import SwarmnavError
+from swarmnav.credentials import CredentialsError, read_pem, resolve_client_token
 
 from ..addresses import AddressError, expand_addresses
 from ..checkpoint import read_checkpoint
 from ..config import ConfigError, add_override_arguments, load_config, overrides_from_args
-from ..train import CHECKPOINT_NAME, train
+from ..train import CHECKPOINT_NAME, CLIENT_SETTINGS, train
 
 
 def parser() -> argparse.ArgumentParser:
@@ -34,8 +40,41 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue the run in --run-dir from its checkpoint")
     p.add_argument("--force", action="store_true", help="start over in a --run-dir that holds a run")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--token-file",
+        metavar="PATH",
+        help="the --env servers' token, one line (default: env SWARMNAV_TOKEN_FILE, else env "
+        "SWARMNAV_TOKEN, else none); never written to the run",
+    )
+    p.add_argument("--tls-ca", metavar="PATH", help="talk TLS to the --env servers, trusting this PEM CA")
+    p.add_argument(
+        "--tls-server-name",
+        metavar="NAME",
+        help="with --tls-ca: the name the servers' certificates hold, when not the --env host",
+    )
     add_override_arguments(p)
     return p
+
+
+def client_settings(args: argparse.Namespace) -> dict:
+    """The `Client` arguments for --env servers, checked now (before anything is written).
+
+    Raises:
+        CredentialsError: an unreadable or malformed token file or CA file.
+    """
+    if args.tls_server_name is not None and args.tls_ca is None:
+        raise CredentialsError("--tls-server-name: needs --tls-ca")
+    settings: dict = {}
+    if args.token_file is not None:
+        resolve_client_token(token_file=args.token_file)
+        settings["token_file"] = args.token_file
+    else:
+        resolve_client_token()  # env SWARMNAV_TOKEN_FILE / SWARMNAV_TOKEN, which Client reads too
+    if args.tls_ca is not None:
+        read_pem(args.tls_ca, "--tls-ca", "CERTIFICATE")
+        settings["tls_ca"] = args.tls_ca
+        settings["tls_server_name"] = args.tls_server_name
+    return settings
 
 
 class _StopOnSignal:
@@ -100,9 +139,15 @@ def run(args: argparse.Namespace, stop: _StopOnSignal) -> int:
     except AddressError as error:
         print(f"swarmnav-train: {error}", file=sys.stderr)
         return 2
+    try:
+        settings = client_settings(args)
+    except CredentialsError as error:
+        print(f"swarmnav-train: {error}", file=sys.stderr)
+        return 2
     if addresses:
         servers = ", ".join(addresses)
         print(f"swarmnav-train: collecting from {len(addresses)} server(s): {servers}", flush=True)
+    scope = CLIENT_SETTINGS.set(settings)
     try:
         result = train(
             config,
@@ -115,6 +160,8 @@ def run(args: argparse.Namespace, stop: _StopOnSignal) -> int:
     except (SwarmnavError, ValueError) as error:  # a server refused a request, or a bad checkpoint
         print(f"swarmnav-train: {error}", file=sys.stderr)
         return 1
+    finally:
+        CLIENT_SETTINGS.reset(scope)
     print(
         f"swarmnav-train: {result.updates} updates, {result.agent_steps:,} agent-steps in "
         f"{result.seconds:.0f} s; checkpoint {result.checkpoint}"
