@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import os
 import queue
 import subprocess
 import sys
@@ -26,6 +27,11 @@ import pytest
 from swarmnav.v1 import simulator_pb2_grpc
 from swarmnav_server.service import ServerOptions, SimulatorServer
 from swarmnav_server.sim.scenario import Scenario
+
+# A developer's own token settings must not reach the servers and clients the tests start
+# (tests of auth set them explicitly).
+for _name in ("SWARMNAV_TOKEN", "SWARMNAV_TOKEN_FILE"):
+    os.environ.pop(_name, None)
 
 HOST = "127.0.0.1"
 READY_PREFIX = "swarmnav-server listening on "

@@ -13,7 +13,7 @@ from swarmnav.credentials import TOKEN_ENV, TOKEN_FILE_ENV
 from swarmnav_server.service import SimulatorServer
 from swarmnav_server.service.auth import Tokens
 from swarmnav_trainer.cli import train as train_cli
-from swarmnav_trainer.train import CHECKPOINT_NAME, CLIENT_SETTINGS
+from swarmnav_trainer.train import CHECKPOINT_NAME
 from tls_certs import make_pki
 from trainer_configs import tiny_config
 
@@ -49,7 +49,6 @@ def test_training_against_a_secured_server_keeps_the_token_out_of_the_run(setup,
         if path.is_file():
             assert TOKEN.encode() not in path.read_bytes(), path
             assert str(token_file).encode() not in path.read_bytes(), path
-    assert CLIENT_SETTINGS.get(None) is None  # reset after the run
     assert len(server.sessions) == 0  # every session closed
 
 

@@ -12,7 +12,6 @@ checkpoint of the last completed update.
 from __future__ import annotations
 
 import contextlib
-import contextvars
 import math
 import sys
 import time
@@ -104,12 +103,6 @@ def log(message: str) -> None:
     print(f"swarmnav-train: {message}", file=sys.stderr, flush=True)
 
 
-#: `Client` keyword arguments for the remote servers' sessions: token_file, tls_ca,
-#: tls_server_name (`swarmnav-train --token-file/--tls-ca` set them around `train`). No
-#: part of TrainConfig: they never reach config.yaml or a checkpoint.
-CLIENT_SETTINGS: contextvars.ContextVar[dict] = contextvars.ContextVar("swarmnav_client_settings")
-
-
 @contextlib.contextmanager
 def open_sessions(
     config: TrainConfig, addresses: Sequence[str], client_settings: dict | None = None
@@ -117,12 +110,14 @@ def open_sessions(
     """``env.sessions`` streaming sessions on each address (a local server when none).
 
     Addresses are ``HOST:PORT`` or ``dns:///NAME:PORT`` (one server per address the
-    name resolves to; see `expand_addresses`). ``client_settings`` (default:
-    `CLIENT_SETTINGS`) go to every remote server's `Client`; the local server's clients
-    take none (plaintext; a token only from the env, which the local server reads too).
+    name resolves to; see `expand_addresses`). ``client_settings`` are `Client` keyword
+    arguments for the remote servers' sessions (token_file, tls_ca, tls_server_name; no
+    part of TrainConfig, so they never reach config.yaml or a checkpoint); the local
+    server's clients take none (plaintext; a token only from the env, which the local
+    server reads too).
     """
     addresses = expand_addresses(addresses)
-    settings = CLIENT_SETTINGS.get({}) if client_settings is None else client_settings
+    settings = dict(client_settings or {})
     with contextlib.ExitStack() as stack:
         if not addresses:
             addresses = [stack.enter_context(LocalServer()).address]
@@ -337,11 +332,14 @@ def train(
     progress: bool = True,
     max_updates: int | None = None,
     should_stop: Callable[[], bool] = lambda: False,
+    client_settings: dict | None = None,
 ) -> TrainResult:
     """Train until ``run.total_steps`` agent-steps (or ``run.max_minutes``, or
     ``max_updates`` more updates); returns where the final checkpoint is.
 
     With no ``addresses`` a local server is started (and stopped) for the run.
+    ``client_settings``: token and TLS arguments of the remote servers' `Client`s (see
+    `open_sessions`).
     """
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -352,7 +350,7 @@ def train(
     if config.run.torch_threads:
         torch.set_num_threads(config.run.torch_threads)
     started = time.perf_counter()
-    with open_sessions(config, addresses) as clients:
+    with open_sessions(config, addresses, client_settings) as clients:
         loop = TrainingLoop(config, clients, run_dir, payload, progress)
         loop.run(max_updates, should_stop)
     state = loop.state

@@ -20,7 +20,7 @@ from swarmnav.credentials import CredentialsError, read_pem, resolve_client_toke
 from ..addresses import AddressError, expand_addresses
 from ..checkpoint import read_checkpoint
 from ..config import ConfigError, add_override_arguments, load_config, overrides_from_args
-from ..train import CHECKPOINT_NAME, CLIENT_SETTINGS, train
+from ..train import CHECKPOINT_NAME, train
 
 
 def parser() -> argparse.ArgumentParser:
@@ -147,7 +147,6 @@ def run(args: argparse.Namespace, stop: _StopOnSignal) -> int:
     if addresses:
         servers = ", ".join(addresses)
         print(f"swarmnav-train: collecting from {len(addresses)} server(s): {servers}", flush=True)
-    scope = CLIENT_SETTINGS.set(settings)
     try:
         result = train(
             config,
@@ -156,12 +155,11 @@ def run(args: argparse.Namespace, stop: _StopOnSignal) -> int:
             resume=args.resume,
             progress=not args.no_progress,
             should_stop=stop.requested,
+            client_settings=settings,
         )
     except (SwarmnavError, ValueError) as error:  # a server refused a request, or a bad checkpoint
         print(f"swarmnav-train: {error}", file=sys.stderr)
         return 1
-    finally:
-        CLIENT_SETTINGS.reset(scope)
     print(
         f"swarmnav-train: {result.updates} updates, {result.agent_steps:,} agent-steps in "
         f"{result.seconds:.0f} s; checkpoint {result.checkpoint}"
