@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
+import math
+import reprlib
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -99,7 +101,7 @@ class TrainConfig:
         if not isinstance(values, dict):
             raise ConfigError(f"{source}: expected a mapping of sections, got {type(values).__name__}")
         sections = _section_types()
-        unknown = sorted(set(values) - set(sections))
+        unknown = sorted(set(values) - set(sections), key=repr)  # YAML keys may be of any type
         if unknown:
             raise ConfigError(f"{source}: unknown section {unknown[0]!r} (known: {', '.join(sections)})")
         return cls(
@@ -116,11 +118,21 @@ def _build_section(section_type: type, values: Any, name: str) -> Any:
     if not isinstance(values, dict):
         raise ConfigError(f"{name}: expected a mapping, got {type(values).__name__}")
     known = {f.name: f for f in dataclasses.fields(section_type)}
-    unknown = sorted(set(values) - set(known))
+    unknown = sorted(set(values) - set(known), key=repr)  # YAML keys may be of any type
     if unknown:
-        raise ConfigError(f"{name}.{unknown[0]}: unknown key (known: {', '.join(known)})")
+        key = unknown[0] if isinstance(unknown[0], str) and unknown[0].isidentifier() else repr(unknown[0])
+        raise ConfigError(f"{name}.{key}: unknown key (known: {', '.join(known)})")
     hints = typing.get_type_hints(section_type)
     return section_type(**{key: _coerce(value, hints[key], f"{name}.{key}") for key, value in values.items()})
+
+
+def _show(value: Any) -> str:
+    """A short repr; a stand-in for ints too long for str() (YAML reads 0x and 5000 digits)."""
+    try:
+        return reprlib.repr(value)
+    except ValueError:
+        what = "an integer" if isinstance(value, int) else f"a {type(value).__name__} holding an integer"
+        return f"{what} too long to show"
 
 
 def _coerce(value: Any, hint: Any, name: str) -> Any:
@@ -129,19 +141,21 @@ def _coerce(value: Any, hint: Any, name: str) -> Any:
     if origin is Literal:
         choices = typing.get_args(hint)
         if value not in choices:
-            raise ConfigError(f"{name}: must be one of {', '.join(map(repr, choices))}, got {value!r}")
+            raise ConfigError(f"{name}: must be one of {', '.join(map(repr, choices))}, got {_show(value)}")
         return value
     if origin is dict or hint is dict:
         if not isinstance(value, dict):
-            raise ConfigError(f"{name}: expected a mapping, got {value!r}")
+            raise ConfigError(f"{name}: expected a mapping, got {_show(value)}")
         return dict(value)
     if hint is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{name}: expected true or false, got {value!r}")
+            raise ConfigError(f"{name}: expected true or false, got {_show(value)}")
         return value
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{name}: expected an integer, got {value!r}")
+            raise ConfigError(f"{name}: expected an integer, got {_show(value)}")
+        if not -(2**63) <= value < 2**63:
+            raise ConfigError(f"{name}: must fit in 64 bits, got {_show(value)}")
         return value
     if hint is float:
         if isinstance(value, str):  # YAML 1.1 reads 1e-4 (no dot) as a string
@@ -150,11 +164,17 @@ def _coerce(value: Any, hint: Any, name: str) -> Any:
             except ValueError:
                 pass
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{name}: expected a number, got {value!r}")
-        return float(value)
+            raise ConfigError(f"{name}: expected a number, got {_show(value)}")
+        try:
+            number = float(value)
+        except OverflowError:  # an int too large for a float
+            number = math.inf
+        if not math.isfinite(number):
+            raise ConfigError(f"{name}: expected a finite number, got {_show(value)}")
+        return number
     if hint is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{name}: expected a string, got {value!r}")
+            raise ConfigError(f"{name}: expected a string, got {_show(value)}")
         return value
     raise TypeError(f"{name}: unsupported field type {hint!r}")  # pragma: no cover
 
@@ -214,10 +234,18 @@ def load_config(
             text = Path(path).read_text(encoding="utf-8")
         except OSError as error:
             raise ConfigError(f"--config: cannot read {path}: {error.strerror}") from None
+        except UnicodeDecodeError as error:
+            where = f"{error.reason} at byte {error.start}"
+            raise ConfigError(f"--config: {path} is not UTF-8 text ({where})") from None
         try:
             values = yaml.safe_load(text) or {}
         except yaml.YAMLError as error:
             raise ConfigError(f"--config: {path} is not valid YAML: {error}") from None
+        except RecursionError:
+            raise ConfigError(f"--config: {path} is not valid YAML: nested too deeply") from None
+        except Exception as error:  # PyYAML's constructors raise ValueError, KeyError, ... on bad scalars
+            reason = f"{type(error).__name__}: {error}"
+            raise ConfigError(f"--config: {path} is not valid YAML: {reason}") from None
         if not isinstance(values, dict):
             raise ConfigError(f"--config: {path} must hold a mapping of sections")
     for dotted, value in (overrides or {}).items():
@@ -254,7 +282,7 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
 def _yaml_value(text: str) -> Any:
     try:
         return yaml.safe_load(text)
-    except yaml.YAMLError:
+    except Exception:  # not YAML (PyYAML raises more than YAMLError): the text as it is
         return text
 
 

@@ -22,7 +22,6 @@ from typing import Any
 
 import grpc
 import numpy as np
-import yaml
 from swarmnav.tensors import NUMPY_DTYPES, TensorError, from_tensor, quantize
 from swarmnav.v1 import simulator_pb2 as pb
 from swarmnav.v1 import tensor_pb2
@@ -30,12 +29,21 @@ from swarmnav.v1 import tensor_pb2
 from ..sim.config import ConfigError, RewardConfig, WorldConfig
 from ..sim.kinematics import ACTION_COUNT, ACTION_NAMES
 from ..sim.observation import ObservationField, observation_layout
-from ..sim.scenario import MAX_ARENA_SIZE, MAX_FILE_BYTES, Scenario, ScenarioError, parse_scenario
+from ..sim.scenario import (
+    MAX_ARENA_SIZE,
+    MAX_FILE_BYTES,
+    Scenario,
+    ScenarioError,
+    load_yaml,
+    parse_scenario,
+)
 from ..sim.world import StepBatch
 
 DataType = tensor_pb2.DataType
 PROTOCOL_VERSION = 1
-MAX_INLINE_SCENARIO_BYTES = MAX_FILE_BYTES
+# YAML parsing is the slow part of a Reset with an inline scenario (~0.4 s per 256 KiB
+# of hostile YAML with libyaml, holding the GIL): a real scenario takes a few KiB.
+MAX_INLINE_SCENARIO_BYTES = min(MAX_FILE_BYTES, 256 << 10)
 FLOAT32, FLOAT16 = DataType.DATA_TYPE_FLOAT32, DataType.DATA_TYPE_FLOAT16
 UINT8, INT8 = DataType.DATA_TYPE_UINT8, DataType.DATA_TYPE_INT8
 INT32, INT64 = DataType.DATA_TYPE_INT32, DataType.DATA_TYPE_INT64
@@ -52,6 +60,12 @@ _SCALAR_CONFIG_FIELDS = (
     "ray_count", "ray_range", "mask_a0", "nav_margin", "min_trip_length",
 )  # fmt: skip
 _REWARD_TERMS = ("navigation", "collision", "arrival", "step")
+# Lengths longer than the largest arena mean nothing and overflow squared distances.
+_LENGTH_CONFIG_FIELDS = (
+    "agent_radius", "speed", "safe_distance", "arrival_radius", "ray_range", "nav_margin",
+    "min_trip_length",
+)  # fmt: skip
+MAX_REWARD = 1e6  # |a reward term|: keeps every float32 reward finite
 # Serialized bytes per agent besides its observations: id, reward, mask, seen count,
 # and, when its trial ends, reward, outcome, interrupted and a TrialRecord.
 _BYTES_PER_AGENT = 4 + 4 + 6 + 4 + 4 + 2 + 2 + 100
@@ -159,11 +173,23 @@ def world_config_from_proto(message: pb.WorldConfig, base: WorldConfig) -> World
     if message.HasField("rewards"):
         given = message.rewards
         terms = {t: getattr(given, t) for t in _REWARD_TERMS if given.HasField(t)}
+        for term, value in terms.items():
+            if abs(value) > MAX_REWARD:
+                raise invalid(
+                    f"config.rewards.{term}: must be in [-{MAX_REWARD:g}, {MAX_REWARD:g}], got {value:g}"
+                )
         if terms:
             base_terms = {t: getattr(base.rewards, t) for t in _REWARD_TERMS}
             overrides["rewards"] = RewardConfig(**{**base_terms, **terms})
     if not overrides:
         return base
+    for name in _LENGTH_CONFIG_FIELDS:
+        value = overrides.get(name, 0.0)
+        if value > MAX_ARENA_SIZE:
+            raise invalid(
+                f"config.{name}: must be at most {MAX_ARENA_SIZE:g} (the largest arena side), "
+                f"got {value:g}"
+            )
     try:
         return base.replace(**overrides)
     except ConfigError as exc:
@@ -281,7 +307,13 @@ def _sized(scenario: Scenario, agent_count: int, arena_size: float) -> Scenario:
     try:
         return dataclasses.replace(scenario, **changes)
     except ScenarioError as exc:
-        raise invalid(f"{fields}: {exc}") from None
+        raise invalid(f"{fields}: {public_message(exc, scenario)}") from None
+
+
+def public_message(exc: Exception, scenario: Scenario) -> str:
+    """``exc``'s message with a built-in scenario's file path (server-side) replaced by its name."""
+    text = str(exc)
+    return text if scenario.source == "inline_scenario" else text.replace(scenario.source, scenario.name)
 
 
 def _scenario(request: pb.ResetRequest, scenarios: Mapping[str, Scenario]) -> Scenario:
@@ -305,13 +337,7 @@ def parse_inline_scenario(text: str) -> Scenario:
             f"inline_scenario: {size} bytes is over the limit of {MAX_INLINE_SCENARIO_BYTES}"
         )
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise invalid(f"inline_scenario: invalid YAML: {exc}") from None
-    except RecursionError:
-        raise invalid("inline_scenario: nested too deeply") from None
-    try:
-        return parse_scenario(data, source="inline_scenario")
+        return parse_scenario(load_yaml(text, "inline_scenario"), source="inline_scenario")
     except ScenarioError as exc:
         raise invalid(str(exc)) from None
     except RecursionError:

@@ -1,8 +1,11 @@
 """`SimulatorServicer`: the gRPC face of the session store; it only delegates.
 
 Every refusal becomes a gRPC status at this boundary: `RequestError` keeps its code and
-message, anything unexpected is logged and answered with INTERNAL. No request can take
-the server down.
+message, bytes that do not parse as the request message are refused INVALID_ARGUMENT,
+anything unexpected is logged and answered with INTERNAL. No request can take the
+server down. An open StreamSteps idle longer than the session idle timeout (no request
+arrives, or the client does not read its responses) is cancelled by the store's sweep,
+so a silent client cannot hold a worker thread forever.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ import logging
 import threading
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any
 
 import grpc
@@ -36,9 +40,55 @@ def _serializer(message_type: type) -> Callable[[Any], bytes]:
     return write
 
 
+@dataclass(frozen=True)
+class Undecodable:
+    """What the deserializer hands on for bytes that are not a ``message_type`` message
+    (gRPC would answer INTERNAL for a deserializer that raises)."""
+
+    message_type: str
+    reason: str
+
+    def refusal(self) -> RequestError:
+        return convert.invalid(f"request: not a valid {self.message_type} message ({self.reason})")
+
+
+def _deserializer(message_type: type) -> Callable[[bytes], Any]:
+    """Parses a ``message_type`` message; `Undecodable` when the bytes do not parse."""
+    parse = message_type.FromString
+    name = message_type.DESCRIPTOR.full_name
+
+    def read(data: bytes) -> Any:
+        try:
+            return parse(data)
+        except Exception as exc:  # DecodeError; anything else a parser raises is the same fault
+            return Undecodable(name, str(exc) or type(exc).__name__)
+
+    return read
+
+
+def _parsed(behaviour: Callable[..., Any], streaming: bool) -> Callable[..., Any]:
+    """``behaviour`` behind a check that refuses `Undecodable` requests INVALID_ARGUMENT."""
+
+    def checked_stream(requests: Iterator[Any]) -> Iterator[Any]:
+        for request in requests:
+            if isinstance(request, Undecodable):
+                raise request.refusal()
+            yield request
+
+    def handle(request: Any, context: grpc.ServicerContext) -> Any:
+        if streaming:
+            return behaviour(checked_stream(request), context)
+        if isinstance(request, Undecodable):
+            context.abort(grpc.StatusCode.INVALID_ARGUMENT, request.refusal().message)
+        return behaviour(request, context)
+
+    return handle
+
+
 def add_to_server(servicer: SimulatorServicer, server: grpc.Server) -> None:
     """Register ``servicer`` as the generated ``add_SimulatorServiceServicer_to_server``
-    does, with serializers that also take pre-serialized responses (Step, StreamSteps)."""
+    does, with serializers that also take pre-serialized responses (Step, StreamSteps)
+    and deserializers whose parse failures are refused INVALID_ARGUMENT."""
     service = pb.DESCRIPTOR.services_by_name["SimulatorService"]
     kinds = {
         (False, False): grpc.unary_unary_rpc_method_handler,
@@ -50,8 +100,8 @@ def add_to_server(servicer: SimulatorServicer, server: grpc.Server) -> None:
         response_type = getattr(pb, method.output_type.name)
         kind = kinds[(method.client_streaming, method.server_streaming)]
         handlers[method.name] = kind(
-            getattr(servicer, method.name),
-            request_deserializer=request_type.FromString,
+            _parsed(getattr(servicer, method.name), method.client_streaming),
+            request_deserializer=_deserializer(request_type),
             response_serializer=_serializer(response_type),
         )
     server.add_generic_rpc_handlers((grpc.method_handlers_generic_handler(service.full_name, handlers),))
@@ -130,10 +180,11 @@ class SimulatorServicer(simulator_pb2_grpc.SimulatorServiceServicer):
         self, request_iterator: Iterator[pb.StreamStepsRequest], context: grpc.ServicerContext
     ) -> Iterator[bytes]:
         """Serialized StreamStepsResponses, one per request."""
-        with self._refusals(context):
+        with self._refusals(context), self._store.watch_stream(context.cancel) as watch:
             owner = self._owner_of(context)
             session_id: str | None = None
             for request in request_iterator:
+                watch.busy()
                 self._check_serving()
                 if session_id is None:
                     session_id = request.session_id
@@ -142,7 +193,9 @@ class SimulatorServicer(simulator_pb2_grpc.SimulatorServiceServicer):
                         f"session_id: {request.session_id[:64]!r} differs from {session_id!r}, "
                         "the session this stream started with"
                     )
-                yield self._store.step_response(session_id, request.actions, owner)
+                response = self._store.step_response(session_id, request.actions, owner)
+                watch.idle()  # from here until the next request; a stalled send counts as idle
+                yield response
 
     def Close(self, request: pb.CloseRequest, context: grpc.ServicerContext) -> pb.CloseResponse:
         with self._refusals(context):

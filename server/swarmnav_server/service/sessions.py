@@ -4,7 +4,9 @@ A session is created by a Reset with no id and is *ready* once a Reset has built
 world. A session that is not ready (its first Reset is still running or failed, or a
 step failed inside the simulator) refuses steps with FAILED_PRECONDITION until a Reset
 succeeds. Sessions idle longer than the timeout are dropped, lazily on access and by a
-periodic sweep (`SessionStore.start_reaper`); a session in use is never dropped.
+periodic sweep (`SessionStore.start_reaper`); a session in use is never dropped. The
+sweep also cancels open streams (`SessionStore.watch_stream`) idle past the timeout,
+which frees the worker thread each one holds.
 """
 
 from __future__ import annotations
@@ -13,7 +15,8 @@ import logging
 import threading
 import time
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 import grpc
 import numpy as np
@@ -21,7 +24,14 @@ from swarmnav.v1 import simulator_pb2 as pb
 
 from ..sim.spawning import SpawnError
 from ..sim.world import StepBatch, World
-from .convert import ActionDecoder, BatchEncoder, RequestError, ResetParams, behavior_spec
+from .convert import (
+    ActionDecoder,
+    BatchEncoder,
+    RequestError,
+    ResetParams,
+    behavior_spec,
+    public_message,
+)
 
 log = logging.getLogger(__name__)
 
@@ -56,7 +66,11 @@ class Session:
                 )  # fmt: skip
                 batch = world.reset()
             except (ValueError, SpawnError) as exc:  # ScenarioError, ConfigError among them
-                raise RequestError(grpc.StatusCode.INVALID_ARGUMENT, str(exc)) from None
+                raise RequestError(
+                    grpc.StatusCode.INVALID_ARGUMENT,
+                    f"scenario: cannot build {params.scenario.name!r} with this agent_count, "
+                    f"arena_size and config: {public_message(exc, params.scenario)}",
+                ) from None
             fields = world.spec.observation_fields
             encoder = BatchEncoder(fields, params.observation_dtype, world.agent_count)
             spec = behavior_spec(fields, params.observation_dtype, world.spec.action_names)
@@ -119,6 +133,23 @@ class Session:
             self._decoder = ActionDecoder(batch.decision_agents, batch.action_mask)
 
 
+class StreamWatch:
+    """An open stream's idle clock: `idle` when it waits on its client, `busy` while it steps."""
+
+    __slots__ = ("cancel", "idle_since", "_clock")
+
+    def __init__(self, cancel: Callable[[], object], clock: Callable[[], float]) -> None:
+        self.cancel = cancel
+        self._clock = clock
+        self.idle_since: float | None = clock()
+
+    def idle(self) -> None:
+        self.idle_since = self._clock()
+
+    def busy(self) -> None:
+        self.idle_since = None
+
+
 class SessionStore:
     """The open sessions, bounded in number, expiring after ``idle_timeout`` seconds idle."""
 
@@ -132,6 +163,7 @@ class SessionStore:
         self.idle_timeout = idle_timeout
         self._clock = clock
         self._sessions: dict[str, Session] = {}
+        self._streams: set[StreamWatch] = set()
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._reaper: threading.Thread | None = None
@@ -228,10 +260,39 @@ class SessionStore:
         finally:
             self.touch(session)
 
-    def sweep(self) -> int:
-        """Drop every expired session that is not in use; returns how many were dropped."""
+    @property
+    def open_streams(self) -> int:
         with self._lock:
-            return self._sweep_locked()
+            return len(self._streams)
+
+    @contextmanager
+    def watch_stream(self, cancel: Callable[[], object]) -> Iterator[StreamWatch]:
+        """Track an open stream while the block runs; `sweep` calls ``cancel`` once it has
+        been idle longer than the timeout."""
+        watch = StreamWatch(cancel, self._clock)
+        with self._lock:
+            self._streams.add(watch)
+        try:
+            yield watch
+        finally:
+            with self._lock:
+                self._streams.discard(watch)
+
+    def sweep(self) -> int:
+        """Drop every expired session that is not in use and cancel idle streams; returns
+        how many sessions were dropped."""
+        with self._lock:
+            dropped = self._sweep_locked()
+            now = self._clock()
+            idle = [
+                w for w in self._streams
+                if w.idle_since is not None and now - w.idle_since > self.idle_timeout
+            ]  # fmt: skip
+            self._streams.difference_update(idle)
+        for watch in idle:
+            log.info("cancelling a stream idle for more than %g s", self.idle_timeout)
+            watch.cancel()
+        return dropped
 
     def start_reaper(self, interval: float | None = None) -> None:
         """Sweep in a daemon thread every ``interval`` s (default: a quarter of the timeout)."""

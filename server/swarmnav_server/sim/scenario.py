@@ -43,6 +43,10 @@ MAX_DESCRIPTION = 10_000
 MAX_RANDOM_DRAWS = 5_000  # rectangle draws per layout before giving up
 
 _NAME = re.compile(r"[A-Za-z0-9_.-]{1,64}")
+_KEY = re.compile(r"\w{1,64}")
+# libyaml's safe loader where PyYAML has it: ~5x faster than the pure-Python one (0.4 s
+# for 256 KiB of hostile YAML, 2 s without), and it refuses deep nesting by itself.
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _QUAD_SEGS = 8
 _EPS = 1e-9
 _SPAWN_KINDS = ("uniform", "opposite_edges", "groups", "circle")
@@ -413,11 +417,20 @@ def load_scenario(path: str | Path) -> Scenario:
         raw = f.read(MAX_FILE_BYTES + 1)
     if len(raw) > MAX_FILE_BYTES:
         raise _error(source, "", f"file larger than {MAX_FILE_BYTES} bytes")
+    return parse_scenario(load_yaml(raw, source), source)
+
+
+def load_yaml(text: str | bytes, source: str) -> Any:
+    """Plain data from YAML text; every failure is a ScenarioError. (On hostile input
+    PyYAML's parser raises RecursionError, its constructors ValueError, KeyError, ...)"""
     try:
-        data = yaml.safe_load(raw)
+        return yaml.load(text, Loader=_YAML_LOADER)
     except yaml.YAMLError as exc:
         raise _error(source, "", f"invalid YAML: {exc}") from None
-    return parse_scenario(data, source)
+    except RecursionError:
+        raise _error(source, "", "invalid YAML: nested too deeply") from None
+    except Exception as exc:
+        raise _error(source, "", f"invalid YAML: {type(exc).__name__}: {str(exc)[:200]}") from None
 
 
 def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenario:
@@ -457,7 +470,12 @@ def _join(path: str, key: str) -> str:
 
 
 def _describe(value: Any) -> str:
-    return reprlib.repr(value)
+    """A short repr; a stand-in for ints too long for str() (YAML reads 0x followed by 5000 digits)."""
+    try:
+        return reprlib.repr(value)
+    except ValueError:
+        what = "an integer" if isinstance(value, int) else f"a {type(value).__name__} holding an integer"
+        return f"{what} too long to show"
 
 
 class _Reader:
@@ -475,7 +493,7 @@ class _Reader:
             raise self.fail(path, f"must be a mapping, got {_describe(value)}")
         for key in value:
             if key not in known:
-                plain = isinstance(key, str) and len(key) <= 64
+                plain = isinstance(key, str) and _KEY.fullmatch(key)  # else quoted: no stray ":"
                 field = _join(path, key if plain else _describe(key))
                 raise self.fail(field, f"unknown key (known: {', '.join(known)})")
         return value
@@ -507,7 +525,7 @@ class _Reader:
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.fail(path, f"must be an integer, got {_describe(value)}")
         if not low <= value <= high:
-            raise self.fail(path, f"must be in [{low}, {high}], got {value}")
+            raise self.fail(path, f"must be in [{low}, {high}], got {_describe(value)}")
         return value
 
     def text(self, value: Any, path: str, most: int) -> str:
