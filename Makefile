@@ -8,6 +8,7 @@ NODE_STAMP := node_modules/.installed-stamp
 NODE_CLIENT := clients/node
 NODE_CLIENT_STAMP := $(NODE_CLIENT)/node_modules/.installed-stamp
 EXTRAS := server,gymnasium,pettingzoo,trainer,dev
+CHROMIUM := /usr/bin/chromium
 
 .PHONY: install test lint proto bench train clean
 
@@ -25,6 +26,11 @@ $(NODE_CLIENT_STAMP): $(NODE_CLIENT)/package.json $(NODE_CLIENT)/package-lock.js
 	cd $(NODE_CLIENT) && npm ci --no-audit --no-fund
 	touch $(NODE_CLIENT_STAMP)
 
+# The viewer's browser test (tests/viewer) drives Debian's chromium, headless, through the
+# root's playwright-core (installed by npm ci above).
+$(CHROMIUM):
+	apt-get update && apt-get install -y --no-install-recommends chromium
+
 install: $(STAMP) $(NODE_STAMP) $(NODE_CLIENT_STAMP)
 
 lint: install
@@ -34,7 +40,7 @@ lint: install
 proto: install
 	$(PY) scripts/generate_proto.py
 
-test: lint
+test: lint $(CHROMIUM)
 	$(PY) -m pytest -q
 	cd $(NODE_CLIENT) && SWARMNAV_SERVER=$(CURDIR)/$(VENV)/bin/swarmnav-server npm test
 

@@ -8,6 +8,10 @@ Security: ``--token-file`` (else env SWARMNAV_TOKEN_FILE, else env SWARMNAV_TOKE
 every rpc but the health service require ``authorization: Bearer <token>``;
 ``--tls-cert``/``--tls-key`` serve TLS. Bound to anything but a loopback address without a
 token, the server warns on stderr that it is open to the network.
+
+``--viewer-port PORT`` (off by default) also serves the read-only browser viewer on
+``--host``:PORT, behind the same token and certificate; once ready it prints a second
+line, ``swarmnav-server viewer on URL``.
 """
 
 from __future__ import annotations
@@ -75,6 +79,9 @@ def parser() -> argparse.ArgumentParser:
                    "token (default: env SWARMNAV_TOKEN_FILE, else env SWARMNAV_TOKEN, else none)")
     p.add_argument("--tls-cert", metavar="PATH", help="serve TLS with this PEM certificate chain")
     p.add_argument("--tls-key", metavar="PATH", help="the PEM private key of --tls-cert")
+    p.add_argument("--viewer-port", type=_port, metavar="PORT",
+                   help="serve the browser viewer on --host:PORT (0 = any free port, printed; "
+                   "default: no viewer)")
     return p
 
 
@@ -92,6 +99,7 @@ def options_from(args: argparse.Namespace) -> ServerOptions:
         tokens=load_tokens(args.token_file, os.environ),
         tls_cert=args.tls_cert,
         tls_key=args.tls_key,
+        viewer_port=args.viewer_port,
     )
 
 
@@ -132,6 +140,8 @@ def main(argv: list[str] | None = None) -> int:
     if warning:
         print(warning, file=sys.stderr, flush=True)
     print(f"swarmnav-server listening on {server.address}", flush=True)
+    if server.viewer is not None:
+        print(f"swarmnav-server viewer on {server.viewer.url}", flush=True)
     received = wakeup.recv(1)[0]
     logging.getLogger(__name__).info("%s received, shutting down", signal.Signals(received).name)
     server.stop()

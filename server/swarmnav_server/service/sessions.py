@@ -51,6 +51,18 @@ class Session:
         self._decoder = ActionDecoder(np.zeros(0, np.int32), np.zeros((0, 6), bool))
         self._step_index = 0
         self._broken = ""
+        #: Called under the lock after each reset and step as (world, batch, actions or None,
+        #: step index) while something (the viewer's frame feed) watches; must not raise.
+        self.observer: Callable[[World, StepBatch, np.ndarray | None, int], None] | None = None
+
+    @property
+    def world(self) -> World | None:
+        """The current world (None until a Reset succeeds); read its arrays under `lock`."""
+        return self._world
+
+    @property
+    def step_index(self) -> int:
+        return self._step_index
 
     def reset(self, params: ResetParams, response: pb.ResetResponse) -> None:
         """Build a new world from ``params`` and fill ``response``; on failure nothing changes.
@@ -81,6 +93,8 @@ class Session:
             self._step_index = 0
             self._broken = ""
             self._remember(batch)
+            if (observer := self.observer) is not None:  # one read: a viewer may unset it
+                observer(world, batch, None, 0)
 
     def step(self, actions: pb.ActionBatch, target: pb.StepBatch) -> None:
         """Apply ``actions`` and fill the empty message ``target`` with the next batch.
@@ -119,6 +133,8 @@ class Session:
             except BaseException as exc:
                 self._break(exc)
                 raise
+            if (observer := self.observer) is not None:
+                observer(world, batch, acts, self._step_index)
             return response
 
     def _break(self, exc: BaseException) -> None:
@@ -171,6 +187,11 @@ class SessionStore:
     def __len__(self) -> int:
         with self._lock:
             return len(self._sessions)
+
+    def open_sessions(self) -> list[Session]:
+        """The sessions open now, oldest first (nothing is marked as used)."""
+        with self._lock:
+            return list(self._sessions.values())
 
     def create(self, owner: str = "") -> Session:
         """A new, not yet ready session of ``owner`` under a fresh random id (uuid4: 122

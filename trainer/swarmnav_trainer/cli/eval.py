@@ -1,5 +1,8 @@
 """`swarmnav-eval`: run a checkpoint or a built-in policy in-process through the paper's
-test protocol and print its table (success rate, collision rate, EDP mean/std)."""
+test protocol and print its table (success rate, collision rate, EDP mean/std).
+
+``--render out.gif`` (or ``.png``: the last frame) renders one episode of the policy
+instead: ``--render-steps`` steps of world ``--render-world`` from a fresh reset."""
 
 from __future__ import annotations
 
@@ -53,6 +56,16 @@ def parser() -> argparse.ArgumentParser:
         "--out", help="folder for results.csv/json and PNGs (trajectories, crowdedness, learning curve)"
     )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    render = p.add_argument_group("rendering an episode (instead of the protocol)")
+    render.add_argument("--render", metavar="PATH",
+                        help="write an animated GIF (.gif) or the last frame (.png)")
+    render.add_argument("--render-steps", type=positive_int, default=300, help="steps to run (default 300)")
+    render.add_argument("--render-every", type=positive_int, default=1,
+                        help="one GIF frame per this many steps (default 1)")
+    render.add_argument("--render-fps", type=positive_int, default=20,
+                        help="GIF frames per second (default 20)")
+    render.add_argument("--render-world", type=int, default=0, help="which of --worlds to draw (default 0)")
+    render.add_argument("--render-dpi", type=positive_int, default=72, help="resolution (default 72)")
     return p
 
 
@@ -109,6 +122,26 @@ def write_outputs(
         plot_learning_curve(out / "learning_curve.png", policy.progress, f"training of {policy.name}")
 
 
+def render_episode(args: argparse.Namespace, policy: LoadedPolicy, scenario) -> int:
+    """``--render``: record one episode and draw it; prints the file written."""
+    from ..render import FORMATS, record, render
+
+    if Path(args.render).suffix.lower() not in FORMATS:
+        print(f"swarmnav-eval: --render {args.render}: the file must end in .gif or .png", file=sys.stderr)
+        return 2
+    agents = (args.agents or [scenario.agent_count])[0]
+    try:
+        episode = record(
+            policy, scenario, agents, args.render_steps, args.render_world, args.worlds, args.seed
+        )
+    except ValueError as error:
+        print(f"swarmnav-eval: {error}", file=sys.stderr)
+        return 2
+    path = render(episode, args.render, fps=args.render_fps, every=args.render_every, dpi=args.render_dpi)
+    print(f"rendered {episode.steps} steps of {episode.title} to {path}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
@@ -117,6 +150,8 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as error:
         print(f"swarmnav-eval: {error}", file=sys.stderr)
         return 2
+    if args.render:
+        return render_episode(args, policy, scenario)
     results = [
         evaluate_policy(policy, scenario, n, args.trials, args.worlds, args.seed, args.max_steps)
         for n in (args.agents or [scenario.agent_count])
