@@ -227,15 +227,15 @@ def test_the_command_serves_the_viewer_and_prints_its_address(start_server_proce
 
 def test_the_command_refuses_a_viewer_port_that_is_taken(start_server_process, tmp_path):
     import subprocess
-
-    from conftest import server_command
+    import sys
 
     first = start_server_process("--viewer-port", "0")
     lines: queue.Queue[str] = queue.Queue()
     threading.Thread(target=lambda: lines.put(first.process.stdout.readline()), daemon=True).start()
     port = lines.get(timeout=DEADLINE_S).rsplit(":", 1)[1].strip("/\n")
     done = subprocess.run(
-        [*server_command(), "--host", "127.0.0.1", "--port", "0", "--viewer-port", port],
+        [sys.executable, "-m", "swarmnav_server.cli.server", "--host", "127.0.0.1", "--port", "0",
+         "--viewer-port", port],
         capture_output=True, text=True, timeout=DEADLINE_S * 3,
     )  # fmt: skip
     assert done.returncode == 1 and "viewer: cannot bind" in done.stderr
