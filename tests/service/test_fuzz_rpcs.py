@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import os
 import re
 import threading
 from collections.abc import Iterator
@@ -22,7 +21,8 @@ import grpc
 import numpy as np
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from fuzzing import fuzz
+from hypothesis import given
 from hypothesis import strategies as st
 from swarmnav.tensors import from_tensor, to_tensor
 from swarmnav.v1 import simulator_pb2 as pb
@@ -34,7 +34,6 @@ pytestmark = pytest.mark.timeout(240)
 
 DEADLINE_S = 20.0
 MAX_MESSAGE_BYTES = 256 << 10
-SCALE = float(os.environ.get("SWARMNAV_FUZZ_SCALE", "1"))
 REFUSALS = {
     grpc.StatusCode.INVALID_ARGUMENT, grpc.StatusCode.NOT_FOUND,
     grpc.StatusCode.RESOURCE_EXHAUSTED, grpc.StatusCode.FAILED_PRECONDITION,
@@ -45,14 +44,6 @@ SERVICE = pb.DESCRIPTOR.services_by_name["SimulatorService"]
 METHODS = {m.name: m for m in SERVICE.methods}
 HONEST = {"scenario_name": "cross_road", "agent_count": 8, "arena_size": 60.0, "seed": 2024}
 VICTIM = {"scenario_name": "basic", "agent_count": 6, "arena_size": 40.0, "seed": 3}
-
-
-def fuzz(examples: int) -> settings:
-    """Bounded, reproducible hypothesis settings (no example database)."""
-    return settings(
-        max_examples=max(1, int(examples * SCALE)), deadline=None, derandomize=True,
-        database=None, suppress_health_check=list(HealthCheck),
-    )  # fmt: skip
 
 
 def honest_actions(step: int) -> np.ndarray:

@@ -10,7 +10,6 @@ Never another exception, and never slowly.
 from __future__ import annotations
 
 import math
-import os
 import re
 import time
 from pathlib import Path
@@ -19,7 +18,8 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from fuzzing import fuzz, mangled, mutated
+from hypothesis import given
 from hypothesis import strategies as st
 from swarmnav_server.sim.config import WorldConfig
 from swarmnav_server.sim.scenario import (
@@ -34,7 +34,6 @@ from swarmnav_server.sim.world import World
 
 REPO = Path(__file__).resolve().parents[2]
 FILES = sorted((REPO / "scenarios").glob("*.yaml"))
-SCALE = float(os.environ.get("SWARMNAV_FUZZ_SCALE", "1"))
 SLOW_S = 10.0  # generous: a 2-core machine shared with other test runs
 KEYS = ["name", "description", "arena", "size", "agents", "obstacles", "rect", "polygon",
         "random_obstacles", "count", "keep_clear", "spawn", "kind", "region", "goal_region",
@@ -52,74 +51,7 @@ VALUES = st.recursive(
     ),
     max_leaves=10,
 )
-
-
-def fuzz(examples: int) -> settings:
-    return settings(
-        max_examples=max(1, int(examples * SCALE)), deadline=None, derandomize=True,
-        database=None, suppress_health_check=list(HealthCheck),
-    )  # fmt: skip
-
-
-def nodes(tree: Any, path: tuple = ()) -> list[tuple]:
-    """The path (keys and indices) of every node below ``tree``."""
-    items = tree.items() if isinstance(tree, dict) else enumerate(tree) if isinstance(tree, list) else ()
-    found = []
-    for key, child in items:
-        found.append((*path, key))
-        found.extend(nodes(child, (*path, key)))
-    return found
-
-
-@st.composite
-def mutated(draw, tree: Any) -> Any:
-    """``tree`` (YAML data) after 1 to 4 random edits: drop, duplicate, rename, replace."""
-    tree = yaml.safe_load(yaml.safe_dump(tree))  # a fresh copy
-    for _ in range(draw(st.integers(1, 4))):
-        paths = nodes(tree)
-        if not paths:
-            return draw(VALUES)
-        *parent_path, key = draw(st.sampled_from(paths))
-        parent = tree
-        for part in parent_path:
-            parent = parent[part]
-        op = draw(st.sampled_from(["drop", "duplicate", "rename", "replace", "number"]))
-        if op == "drop":
-            del parent[key]
-        elif op in ("duplicate", "rename") and isinstance(parent, list):
-            parent.insert(key, parent[key])
-        elif op in ("duplicate", "rename"):  # a mapping: the value under another key too
-            value = parent.pop(key) if op == "rename" else parent[key]
-            parent[draw(st.one_of(st.sampled_from(KEYS), st.text("abcxyz_", min_size=1, max_size=8)))] = value
-        else:
-            parent[key] = draw(NUMBERS if op == "number" else VALUES)
-    return tree
-
-
-@st.composite
-def mangled(draw, text: str) -> bytes:
-    """``text`` truncated, a line repeated (a duplicate key), or bytes replaced or inserted."""
-    data = bytearray(text.encode())
-    for _ in range(draw(st.integers(1, 3))):
-        op = draw(st.sampled_from(["truncate", "repeat_line", "replace", "insert"]))
-        at = draw(st.integers(0, len(data)))
-        if op == "truncate":
-            del data[at:]
-        elif op == "repeat_line":
-            lines = data.split(b"\n")
-            line = draw(st.integers(0, len(lines) - 1))
-            lines.insert(line, lines[line])
-            data = bytearray(b"\n".join(lines))
-        elif op == "replace":
-            data[at : at + 1] = draw(st.binary(min_size=1, max_size=1))
-        else:
-            data[at:at] = draw(
-                st.one_of(
-                    st.binary(min_size=1, max_size=6),
-                    st.sampled_from([b"[", b"{", b": ", b"&a ", b"*a", b"!!python/object "]),
-                )
-            )
-    return bytes(data)
+NEW_KEYS = st.one_of(st.sampled_from(KEYS), st.text("abcxyz_", min_size=1, max_size=8))
 
 
 # A field path: "<top level>", or names and indices, any odd key quoted ('a: b')
@@ -155,7 +87,7 @@ def test_mutated_scenario_data_is_refused_by_field_or_accepted(path):
     original = yaml.safe_load(path.read_text())
 
     @fuzz(80)
-    @given(data=mutated(original))
+    @given(data=mutated(original, VALUES, NUMBERS, NEW_KEYS))
     def check(data: Any) -> None:
         parse(data)
 

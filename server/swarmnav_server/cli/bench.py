@@ -7,21 +7,8 @@ import json
 import sys
 
 from ..sim.policies import POLICY_NAMES
+from .arguments import positive_float, positive_int
 from .scenarios import resolve_scenario
-
-
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    value = float(text)
-    if not 0 < value < float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
-    return value
 
 
 def parser() -> argparse.ArgumentParser:
@@ -43,12 +30,12 @@ def parser() -> argparse.ArgumentParser:
     grpc.add_argument("--seconds", type=float, default=2.0, help="time spent per measurement")
     grpc.add_argument("--json", action="store_true", help="print one JSON object")
     load = sub.add_parser("load", help="concurrent sessions against one server: throughput, latency, errors")
-    load.add_argument("--clients", type=_positive_int, default=16, help="client processes, one session each")
-    load.add_argument("--seconds", type=_positive_float, default=30.0, help="length of the load window")
-    load.add_argument("--baseline-seconds", type=_positive_float, default=10.0,
+    load.add_argument("--clients", type=positive_int, default=16, help="client processes, one session each")
+    load.add_argument("--seconds", type=positive_float, default=30.0, help="length of the load window")
+    load.add_argument("--baseline-seconds", type=positive_float, default=10.0,
                       help="length of the one-client baseline")
-    load.add_argument("--agents", type=_positive_int, default=80)
-    load.add_argument("--worlds", type=_positive_int, default=1)
+    load.add_argument("--agents", type=positive_int, default=80)
+    load.add_argument("--worlds", type=positive_int, default=1)
     load.add_argument("--scenario", default="basic")
     load.add_argument("--streaming", action="store_true", help="StreamSteps instead of unary Step")
     load.add_argument("--address", default=None, metavar="HOST:PORT",

@@ -16,15 +16,10 @@ from grpc_health.v1 import health_pb2, health_pb2_grpc
 from swarmnav.credentials import CredentialsError, open_channel
 from swarmnav.v1 import simulator_pb2
 
+from .arguments import positive_float
+
 # From the contract, not the service module: a health probe should not import the simulator.
 SERVICE_NAME = simulator_pb2.DESCRIPTOR.services_by_name["SimulatorService"].full_name
-
-
-def _positive_float(text: str) -> float:
-    value = float(text)
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
-    return value
 
 
 def parser() -> argparse.ArgumentParser:
@@ -33,7 +28,7 @@ def parser() -> argparse.ArgumentParser:
                    help="HOST:PORT of the server (default %(default)s)")
     p.add_argument("--service", default=SERVICE_NAME,
                    help="service to ask about; '' = the whole server (default %(default)s)")
-    p.add_argument("--timeout", type=_positive_float, default=3.0,
+    p.add_argument("--timeout", type=positive_float, default=3.0,
                    help="seconds to wait for the answer (default %(default)s)")
     p.add_argument("--tls-ca", metavar="PATH",
                    help="use TLS, trusting the PEM CA certificate(s) in PATH")

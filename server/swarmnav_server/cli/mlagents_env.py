@@ -24,25 +24,12 @@ from ..mlagents.player import DEFAULT_BEHAVIOR_NAME, Player, PlayerError
 from ..mlagents.settings import EnvSettings
 from ..sim.config import OBSERVATION_PRESETS, ConfigError, WorldConfig
 from ..sim.scenario import ScenarioError
+from .arguments import dial_port, positive_int
 from .scenarios import resolve_scenario
 
 EDITOR_PORT = 5004  # UnityEnvironment.DEFAULT_EDITOR_PORT
 LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
 LOG = logging.getLogger("swarmnav_server.mlagents")
-
-
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text}")
-    return value
-
-
-def _port(text: str) -> int:
-    value = int(text)
-    if not 1 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"must be in [1, 65535], got {text}")
-    return value
 
 
 def _seed(text: str) -> int:
@@ -64,7 +51,7 @@ def parser() -> argparse.ArgumentParser:
         prog="swarmnav-mlagents-env", description=__doc__.splitlines()[0], allow_abbrev=False
     )
     unity = p.add_argument_group("Unity player arguments (what mlagents_envs passes)")
-    unity.add_argument("--mlagents-port", type=_port, default=EDITOR_PORT,
+    unity.add_argument("--mlagents-port", type=dial_port, default=EDITOR_PORT,
                        help="the trainer's port (default %(default)s, the editor port)")
     unity.add_argument("-nographics", action="store_true", help="accepted; nothing is rendered anyway")
     unity.add_argument("-batchmode", action="store_true", help="accepted; there is no window anyway")
@@ -72,8 +59,8 @@ def parser() -> argparse.ArgumentParser:
                        help="write the log here ('-': stdout) instead of stderr")
     ours = p.add_argument_group("swarmnav (pass them in UnityEnvironment's additional_args)")
     ours.add_argument("--scenario", default="basic", help="built-in name or YAML file (default %(default)s)")
-    ours.add_argument("--agents", type=_positive_int, help="N per world (default: the scenario's)")
-    ours.add_argument("--worlds", type=_positive_int, default=1, help="W (default %(default)s)")
+    ours.add_argument("--agents", type=positive_int, help="N per world (default: the scenario's)")
+    ours.add_argument("--worlds", type=positive_int, default=1, help="W (default %(default)s)")
     ours.add_argument("--obs-preset", choices=OBSERVATION_PRESETS, default="default",
                       help="observation preset, also the observation's name (default %(default)s)")
     ours.add_argument("--seed", type=_seed, help="default: the trainer's (UnityEnvironment(seed=...))")

@@ -25,53 +25,33 @@ import sys
 
 from ..service.auth import load_tokens
 from ..service.server import ServerOptions, SimulatorServer, is_loopback
+from .arguments import listen_port, positive_float, positive_int
 
 DEFAULTS = ServerOptions()
 LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
 SHUTDOWN_SIGNALS = {signal.SIGTERM, signal.SIGINT}
 
 
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    value = float(text)
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
-    return value
-
-
-def _port(text: str) -> int:
-    value = int(text)
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"must be in [0, 65535], got {text}")
-    return value
-
-
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="swarmnav-server", description=__doc__.splitlines()[0])
     p.add_argument("--host", default=DEFAULTS.host, help="address to bind (default %(default)s)")
-    p.add_argument("--port", type=_port, default=DEFAULTS.port, help="0 = any free port, printed")
-    p.add_argument("--max-sessions", type=_positive_int, default=DEFAULTS.max_sessions,
+    p.add_argument("--port", type=listen_port, default=DEFAULTS.port, help="0 = any free port, printed")
+    p.add_argument("--max-sessions", type=positive_int, default=DEFAULTS.max_sessions,
                    help="sessions open at once (default %(default)s)")
-    p.add_argument("--max-agents-per-session", type=_positive_int,
+    p.add_argument("--max-agents-per-session", type=positive_int,
                    default=DEFAULTS.max_agents_per_session,
                    help="world_count x agent_count of one session (default %(default)s)")
-    p.add_argument("--max-worlds-per-session", type=_positive_int,
+    p.add_argument("--max-worlds-per-session", type=positive_int,
                    default=DEFAULTS.max_worlds_per_session,
                    help="worlds of one session (default %(default)s)")
-    p.add_argument("--max-message-bytes", type=_positive_int, default=DEFAULTS.max_message_bytes,
+    p.add_argument("--max-message-bytes", type=positive_int, default=DEFAULTS.max_message_bytes,
                    help="largest request or response (default %(default)s)")
-    p.add_argument("--session-idle-timeout-seconds", type=_positive_float,
+    p.add_argument("--session-idle-timeout-seconds", type=positive_float,
                    default=DEFAULTS.session_idle_timeout_seconds,
                    help="an unused session is closed after this long (default %(default)s)")
-    p.add_argument("--worker-threads", type=_positive_int, default=DEFAULTS.worker_threads,
+    p.add_argument("--worker-threads", type=positive_int, default=DEFAULTS.worker_threads,
                    help="rpc threads; each open stream holds one (default %(default)s)")
-    p.add_argument("--shutdown-grace-seconds", type=_positive_float,
+    p.add_argument("--shutdown-grace-seconds", type=positive_float,
                    default=DEFAULTS.shutdown_grace_seconds,
                    help="on SIGTERM/SIGINT, how long open calls may finish (default %(default)s)")
     p.add_argument("--token-file", metavar="PATH",
@@ -79,7 +59,7 @@ def parser() -> argparse.ArgumentParser:
                    "token (default: env SWARMNAV_TOKEN_FILE, else env SWARMNAV_TOKEN, else none)")
     p.add_argument("--tls-cert", metavar="PATH", help="serve TLS with this PEM certificate chain")
     p.add_argument("--tls-key", metavar="PATH", help="the PEM private key of --tls-cert")
-    p.add_argument("--viewer-port", type=_port, metavar="PORT",
+    p.add_argument("--viewer-port", type=listen_port, metavar="PORT",
                    help="serve the browser viewer on --host:PORT (0 = any free port, printed; "
                    "default: no viewer)")
     return p

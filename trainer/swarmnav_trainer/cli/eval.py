@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from swarmnav_server.cli.arguments import positive_int
 from swarmnav_server.cli.scenarios import resolve_scenario
 from swarmnav_server.sim.evaluation import EvaluationResult, markdown_table
 from swarmnav_server.sim.policies import POLICY_NAMES
@@ -29,13 +30,6 @@ def agent_counts(text: str) -> list[int]:
     if not counts or min(counts) < 1:
         raise argparse.ArgumentTypeError(f"--agents: every count must be >= 1, got {text!r}")
     return counts
-
-
-def positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text}")
-    return value
 
 
 def parser() -> argparse.ArgumentParser:

@@ -7,9 +7,10 @@ import json
 import sys
 from pathlib import Path
 
+from swarmnav_server.cli.arguments import positive_int
+
 from ..paper import PAPER, markdown, measure
 from ..policies import LoadedPolicy, builtin_policy, checkpoint_policy
-from .eval import positive_int
 
 
 def parser() -> argparse.ArgumentParser:
