@@ -1,5 +1,5 @@
 # The simulator, a trainer collecting from it, and TensorBoard (README: "Containers").
-#   docker compose up --build                  one sim, the trainer, TensorBoard on :6006
+#   docker compose up --build                  one sim (viewer on :8080), the trainer, TensorBoard on :6006
 #   docker compose up --build --scale sim=4    four sims; the trainer collects from all
 #                                              four (dns:///sim resolves to each replica)
 # ${VAR:-default}: every default is what a container needs; the variables exist so the
@@ -14,10 +14,13 @@ services:
       context: .
       target: server
     image: swarmnav-server:0.1.0
-    command: ["swarmnav-server", "--host", "${SIM_BIND:-0.0.0.0}", "--port", "${SIM_PORT:-50051}"]
+    command: ["swarmnav-server", "--host", "${SIM_BIND:-0.0.0.0}", "--port", "${SIM_PORT:-50051}",
+              "--viewer-port", "${VIEWER_PORT:-8080}"]
     ports:
-      # One host port per replica: 50051 alone, 50051-50054 with --scale sim=4.
+      # One host port per replica: 50051 alone, 50051-50054 with --scale sim=4;
+      # the browser viewer likewise on 8080 (8080-8083).
       - "${SIM_PUBLISH:-50051-50054}:${SIM_PORT:-50051}"
+      - "${VIEWER_PUBLISH:-8080-8083}:${VIEWER_PORT:-8080}"
     healthcheck:
       test: ["CMD", "swarmnav-health", "127.0.0.1:${SIM_PORT:-50051}"]
       interval: 10s

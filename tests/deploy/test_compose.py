@@ -52,7 +52,8 @@ def test_defaults_are_the_container_setup(compose: dict) -> None:
     """With no variables set the file says what the images and the README say."""
     services = interpolate(compose["services"], {})
     server = dockerfile_stages(REPO / "Dockerfile")["server"]
-    assert services["sim"]["command"] == exec_form(server.last("CMD"))
+    image_command = exec_form(server.last("CMD"))
+    assert services["sim"]["command"] == [*image_command, "--viewer-port", "8080"]
     assert services["sim"]["healthcheck"]["test"] == ["CMD", *healthcheck_command(server.last("HEALTHCHECK"))]
     assert services["sim"]["build"]["target"] == "server"
     trainer = services["trainer"]
@@ -63,12 +64,12 @@ def test_defaults_are_the_container_setup(compose: dict) -> None:
 
 
 def test_every_service_command_runs_and_gets_healthy(compose: dict, tmp_path: Path) -> None:
-    sim_port, tb_port = free_port(), free_port()
+    sim_port, tb_port, viewer_port = free_port(), free_port(), free_port()
     (tmp_path / "tiny.yaml").write_text(TINY_TRAINER_CONFIG, encoding="utf-8")
     variables = {
         "SIM_BIND": "127.0.0.1", "SIM_PORT": str(sim_port), "SIM_HOST": "127.0.0.1",
         "TRAIN_CONFIG": str(tmp_path / "tiny.yaml"), "RUNS_DIR": str(tmp_path / "runs"),
-        "TB_BIND": "127.0.0.1", "TB_PORT": str(tb_port),
+        "TB_BIND": "127.0.0.1", "TB_PORT": str(tb_port), "VIEWER_PORT": str(viewer_port),
     }  # fmt: skip
     services = interpolate(compose["services"], variables)
     assert set(services) == {"sim", "trainer", "tensorboard"}, "a new service needs its run here"
@@ -79,6 +80,7 @@ def test_every_service_command_runs_and_gets_healthy(compose: dict, tmp_path: Pa
         health = services["sim"]["healthcheck"]["test"]
         assert health[0] == "CMD"
         wait_until(lambda: succeeds(health[1:], env, REPO), sim, "sim")
+        assert _http_ok(f"http://127.0.0.1:{viewer_port}/"), "the sim's browser viewer does not answer"
 
         tensorboard = Service(services["tensorboard"]["command"], env, REPO)
         wait_until(lambda: _http_ok(f"http://127.0.0.1:{tb_port}/"), tensorboard, "tensorboard")
