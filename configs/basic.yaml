@@ -1,5 +1,8 @@
-# The paper's training setup (Table 1): the hybrid policy (a0 + five moves) on the basic
-# scenario with N = 80, 4 fully connected layers of 256 units.
+# The default run (`make train`): the paper's setup (Table 1, as in paper_table1.yaml) on the
+# basic scenario with N = 80 and 4 x 256 fully connected layers, with bigger rollouts:
+# 16,384 agent-steps per update (about 100 steps of each of the 160 agents) in minibatches
+# of 4,096, 4 epochs, 10 M agent-steps. With Table 1's 2,048 (13 steps per agent) the
+# policy learned slower and to a lower success and a higher EDP (README, Training).
 env:
   scenario: basic
   agents: 80
@@ -16,11 +19,11 @@ ppo:
   clip: 0.1
   learning_rate: 3.0e-4
   anneal_lr: true
-  buffer_size: 2048
-  batch_size: 2048
-  epochs: 3
+  buffer_size: 16384   # Table 1: 2048
+  batch_size: 4096     # Table 1: 2048
+  epochs: 4            # the paper is silent; ML-Agents' default is 3
   entropy_coef: 0.0005
 run:
   method: hybrid
-  total_steps: 5000000
+  total_steps: 10000000   # Table 1: 5 M
   checkpoint_every: 50

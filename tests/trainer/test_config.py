@@ -11,12 +11,22 @@ from swarmnav_trainer.config import ConfigError, TrainConfig, load_config, overr
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_the_default_config_file_is_the_papers_table_1():
-    config = load_config(ROOT / "configs" / "basic.yaml")
+def test_the_paper_config_file_is_table_1():
+    config = load_config(ROOT / "configs" / "paper_table1.yaml")
     assert config == TrainConfig()  # the dataclass defaults are Table 1
     assert (config.ppo.gamma, config.ppo.gae_lambda, config.ppo.clip) == (0.99, 0.95, 0.1)
     assert (config.model.hidden_units, config.model.layers) == (256, 4)
     assert (config.ppo.learning_rate, config.ppo.batch_size, config.ppo.buffer_size) == (3e-4, 2048, 2048)
+
+
+def test_the_default_run_departs_from_table_1_in_its_rollout_size_only():
+    basic, table1 = load_config(ROOT / "configs" / "basic.yaml").to_dict(), TrainConfig().to_dict()
+    changed = {(section, key) for section in table1 for key in table1[section]
+               if basic[section][key] != table1[section][key]}  # fmt: skip
+    rollout = {("ppo", "buffer_size"), ("ppo", "batch_size"), ("ppo", "epochs"), ("run", "total_steps")}
+    assert changed == rollout
+    ppo = basic["ppo"]
+    assert (ppo["buffer_size"], ppo["batch_size"], ppo["epochs"]) == (16384, 4096, 4)
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("*.yaml")), ids=lambda p: p.name)
