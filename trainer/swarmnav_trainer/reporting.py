@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from swarmnav_server.sim.metrics import empty_trials, summarize
@@ -45,10 +45,16 @@ LINE_EVERY = 10
 
 class Reporter:
     """Writes each update's figures to TensorBoard (``tb/``), ``progress.csv`` and a bar
-    (or, without one, a plain line every `LINE_EVERY` updates on stdout)."""
+    (``progress=True``), a plain line every `LINE_EVERY` updates on stdout
+    (``progress="lines"``: logs, containers) or neither (``False``)."""
 
     def __init__(
-        self, run_dir: Path, total_steps: int, start_steps: int, progress: bool, history: list[dict[str, Any]]
+        self,
+        run_dir: Path,
+        total_steps: int,
+        start_steps: int,
+        progress: bool | Literal["lines"],
+        history: list[dict[str, Any]],
     ) -> None:
         from torch.utils.tensorboard import SummaryWriter  # tensorboard is imported only when training
 
@@ -63,7 +69,8 @@ class Reporter:
                 writer.writeheader()
                 writer.writerows(self.history)
         self.bar = None
-        if progress:
+        self.lines = progress == "lines"
+        if progress is True:
             from tqdm import tqdm
 
             self.bar = tqdm(
@@ -84,7 +91,7 @@ class Reporter:
             self.bar.set_postfix(
                 {label: f"{figures[key]:.3g}" for key, label in BAR_FIGURES.items()}, refresh=False
             )
-        elif update % LINE_EVERY == 0:
+        elif self.lines and update % LINE_EVERY == 0:
             shown = " ".join(f"{label} {figures[key]:.3g}" for key, label in BAR_FIGURES.items())
             print(f"update {update}: {agent_steps:,}/{self._total_steps:,} agent-steps, {shown}", flush=True)
         self._last_steps = agent_steps

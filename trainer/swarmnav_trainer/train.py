@@ -19,6 +19,7 @@ from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import grpc
 import numpy as np
@@ -156,7 +157,12 @@ class TrainingLoop:
     """One learner over open sessions: collect, estimate advantages, update, report."""
 
     def __init__(
-        self, config: TrainConfig, clients: list[Client], run_dir: Path, payload: dict | None, progress: bool
+        self,
+        config: TrainConfig,
+        clients: list[Client],
+        run_dir: Path,
+        payload: dict | None,
+        progress: bool | Literal["lines"],
     ) -> None:
         self.config, self.clients, self.run_dir = config, clients, run_dir
         reset_sessions(clients, config, 0)
@@ -329,7 +335,7 @@ def train(
     addresses: Sequence[str] = (),
     *,
     resume: bool = False,
-    progress: bool = True,
+    progress: bool | Literal["lines"] = True,
     max_updates: int | None = None,
     should_stop: Callable[[], bool] = lambda: False,
     client_settings: dict | None = None,
@@ -338,6 +344,7 @@ def train(
     ``max_updates`` more updates); returns where the final checkpoint is.
 
     With no ``addresses`` a local server is started (and stopped) for the run.
+    ``progress``: True a progress bar, "lines" a log line every 10 updates, False none.
     ``client_settings``: token and TLS arguments of the remote servers' `Client`s (see
     `open_sessions`).
     """

@@ -39,7 +39,8 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--resume", action="store_true", help="continue the run in --run-dir from its checkpoint")
     p.add_argument("--force", action="store_true", help="start over in a --run-dir that holds a run")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar: a plain line every 10 updates instead (for logs)")
     p.add_argument(
         "--token-file",
         metavar="PATH",
@@ -153,7 +154,7 @@ def run(args: argparse.Namespace, stop: _StopOnSignal) -> int:
             run_dir,
             addresses,
             resume=args.resume,
-            progress=not args.no_progress,
+            progress="lines" if args.no_progress else True,
             should_stop=stop.requested,
             client_settings=settings,
         )
