@@ -586,6 +586,10 @@ class World:
         self._ready = True
         return self._batch(np.zeros(total, dtype=np.float32), *self._observe(self._all))
 
+    def navmesh(self, world: int) -> NavMesh:
+        """The navmesh world ``world`` plans on (rebuilt by each reset; never mutated)."""
+        return self._navmeshes[world]
+
     def step(self, actions: np.ndarray) -> StepBatch:
         """Advance every world by one step; ``actions`` holds one int per agent id."""
         if not self._ready:

@@ -90,6 +90,7 @@ class Frame:
     total: Tally  # every world's trials
     tally_since: int  # the step the tallies start after
     layout: Layout  # shared with the world (never mutated): the scene's source
+    navmesh: NavMesh  # likewise
     config: WorldConfig
     scenario: str
     world_count: int
@@ -118,12 +119,11 @@ class Scene:
 
     @classmethod
     def of(cls, frame: Frame) -> Scene:
-        """The scene of ``frame``'s world (the navmesh rebuilt as the World built it)."""
+        """The scene of ``frame``'s world: its layout and the navmesh the World plans on."""
         cfg = frame.config
-        navmesh = NavMesh.build(frame.layout, cfg.nav_inflation)
         return cls(
             frame.epoch, frame.world, frame.world_count, frame.agent_count, frame.scenario,
-            frame.layout.half_size, frame.layout.obstacles, navmesh.triangles.astype(np.float32),
+            frame.layout.half_size, frame.layout.obstacles, frame.navmesh.triangles.astype(np.float32),
             cfg.agent_radius, cfg.arrival_radius, cfg.ray_count, cfg.ray_range,
         )  # fmt: skip
 
@@ -314,7 +314,8 @@ class FrameFeed:
             path_points=world.waypoints[rows][remaining].astype(np.float32), path_offsets=offsets,
             rays=rays, tally=Tally(counts[w].copy(), float(edp[w, 0]), float(edp[w, 1])),
             total=Tally(counts.sum(axis=0), float(edp[:, 0].sum()), float(edp[:, 1].sum())),
-            tally_since=self._tally_since, layout=world.layouts[w], config=world.config,
+            tally_since=self._tally_since, layout=world.layouts[w], navmesh=world.navmesh(w),
+            config=world.config,
             scenario=world.scenario.name, world_count=world.world_count,
         )  # fmt: skip
 
