@@ -220,7 +220,9 @@ def test_side_channel_bytes_of_mlagents_envs_parse(run_driver):
 @pytest.mark.parametrize(
     "key, value, reason",
     [("agents", 2.5, "integer"), ("worlds", 0, "integer"), ("seed", -1, "integer"),
-     ("speed", -1.0, "speed"), ("mask_a0", 0.5, "0 or 1"), ("ray_count", 9, "not a swarmnav parameter")],
+     ("speed", -1.0, "speed"), ("mask_a0", 0.5, "0 or 1"), ("ray_count", 9, "not a swarmnav parameter"),
+     ("agent_radius", 1e300, "agent_radius: must be at most"),  # overflowed the World before
+     ("reward_arrival", 1e308, "rewards.arrival: must be in")],
 )  # fmt: skip
 def test_parameters_refused_with_their_reason(key, value, reason):
     from swarmnav_server.mlagents.settings import ParameterError

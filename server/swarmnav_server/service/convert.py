@@ -60,12 +60,6 @@ _SCALAR_CONFIG_FIELDS = (
     "ray_count", "ray_range", "mask_a0", "nav_margin", "min_trip_length",
 )  # fmt: skip
 _REWARD_TERMS = ("navigation", "collision", "arrival", "step")
-# Lengths longer than the largest arena mean nothing and overflow squared distances.
-_LENGTH_CONFIG_FIELDS = (
-    "agent_radius", "speed", "safe_distance", "arrival_radius", "ray_range", "nav_margin",
-    "min_trip_length",
-)  # fmt: skip
-MAX_REWARD = 1e6  # |a reward term|: keeps every float32 reward finite
 # Serialized bytes per agent besides its observations: id, reward, mask, seen count,
 # and, when its trial ends, reward, outcome, interrupted and a TrialRecord.
 _BYTES_PER_AGENT = 4 + 4 + 6 + 4 + 4 + 2 + 2 + 100
@@ -173,23 +167,11 @@ def world_config_from_proto(message: pb.WorldConfig, base: WorldConfig) -> World
     if message.HasField("rewards"):
         given = message.rewards
         terms = {t: getattr(given, t) for t in _REWARD_TERMS if given.HasField(t)}
-        for term, value in terms.items():
-            if abs(value) > MAX_REWARD:
-                raise invalid(
-                    f"config.rewards.{term}: must be in [-{MAX_REWARD:g}, {MAX_REWARD:g}], got {value:g}"
-                )
         if terms:
             base_terms = {t: getattr(base.rewards, t) for t in _REWARD_TERMS}
             overrides["rewards"] = RewardConfig(**{**base_terms, **terms})
     if not overrides:
         return base
-    for name in _LENGTH_CONFIG_FIELDS:
-        value = overrides.get(name, 0.0)
-        if value > MAX_ARENA_SIZE:
-            raise invalid(
-                f"config.{name}: must be at most {MAX_ARENA_SIZE:g} (the largest arena side), "
-                f"got {value:g}"
-            )
     try:
         return base.replace(**overrides)
     except ConfigError as exc:

@@ -9,6 +9,14 @@ from typing import Any, Literal
 
 OBSERVATION_PRESETS = ("default", "paper")
 TURN_UNITS = ("degrees", "radians")
+#: The largest length a config may hold (the largest arena side): anything longer means
+#: nothing and overflows squared distances.
+MAX_LENGTH = 100_000.0
+LENGTH_FIELDS = (
+    "agent_radius", "speed", "safe_distance", "arrival_radius", "ray_range", "nav_margin",
+    "min_trip_length",
+)  # fmt: skip
+MAX_REWARD = 1e6  # |a reward term|: keeps every float32 reward finite
 
 
 class ConfigError(ValueError):
@@ -82,6 +90,16 @@ class WorldConfig:
             value = getattr(self.rewards, term.name)
             if not (isinstance(value, int | float) and math.isfinite(value)):
                 raise ConfigError(f"rewards.{term.name}: must be a finite number, got {value!r}")
+            if abs(value) > MAX_REWARD:
+                raise ConfigError(
+                    f"rewards.{term.name}: must be in [-{MAX_REWARD:g}, {MAX_REWARD:g}], got {value:g}"
+                )
+        for name in LENGTH_FIELDS:
+            value = getattr(self, name)
+            if value is not None and value > MAX_LENGTH:
+                raise ConfigError(
+                    f"{name}: must be at most {MAX_LENGTH:g} (the largest arena side), got {value:g}"
+                )
 
     @property
     def collision_distance(self) -> float:

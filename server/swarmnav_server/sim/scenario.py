@@ -22,7 +22,7 @@ import yaml
 from shapely.geometry import LinearRing, Polygon, box
 from shapely.geometry.base import BaseGeometry
 
-from .config import WorldConfig
+from .config import MAX_LENGTH, WorldConfig
 from .layout import Layout
 
 Rect = tuple[float, float, float, float]  # xmin, ymin, xmax, ymax
@@ -34,7 +34,7 @@ MAX_FILL = 0.25  # most of a spawn region's free area that N discs of radius d_s
 
 MAX_FILE_BYTES = 1 << 20
 MAX_AGENTS = 10_000
-MAX_ARENA_SIZE = 100_000.0
+MAX_ARENA_SIZE = MAX_LENGTH
 MAX_OBSTACLES = 1_000
 MAX_VERTICES = 10_000  # over all fixed obstacles
 MAX_RANDOM_OBSTACLES = 1_000
