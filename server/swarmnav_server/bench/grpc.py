@@ -22,9 +22,13 @@ from ..sim.scenario import builtin_scenarios
 from .echo import echo_round_trips
 from .sim import time_steps
 
+#: A loopback `swarmnav-server` on a free port, and the line it prints when ready.
+SERVER_COMMAND = [sys.executable, "-m", "swarmnav_server.cli.server", "--host", "127.0.0.1", "--port", "0"]
+SERVER_READY = "swarmnav-server listening on"
+
 
 @contextmanager
-def _process(command: list[str], ready_prefix: str) -> Iterator[str]:
+def running(command: list[str], ready_prefix: str) -> Iterator[str]:
     """Start a server process, yield the address it prints, stop it afterwards.
 
     Its log goes to a temporary file, shown only when it fails to start.
@@ -88,8 +92,7 @@ def _payload_sizes(address: str, agents: int, worlds: int) -> dict[str, int]:
 def run(agents: int = 80, worlds: int = 1, wide_worlds: int = 16, seconds: float = 2.0) -> dict:
     """Every figure of the benchmark, in one dict."""
     in_process = time_steps(builtin_scenarios()["basic"], agents, worlds, min_seconds=seconds)
-    server_cmd = [sys.executable, "-m", "swarmnav_server.cli.server", "--host", "127.0.0.1", "--port", "0"]
-    with _process(server_cmd, "swarmnav-server listening on") as address:
+    with running(SERVER_COMMAND, SERVER_READY) as address:
         sizes = _payload_sizes(address, agents, worlds)
         rates = {}
         for streaming in (False, True):
@@ -101,7 +104,7 @@ def run(agents: int = 80, worlds: int = 1, wide_worlds: int = 16, seconds: float
             wide_rate = _client_rate(client, seconds)
     reply_size = str(sizes["response_float32"])
     echo_cmd = [sys.executable, "-m", "swarmnav_server.bench.echo", "--reply-size", reply_size]
-    with _process(echo_cmd, "echo listening on") as address:
+    with running(echo_cmd, "echo listening on") as address:
         echo = {
             "unary": echo_round_trips(address, sizes["request"], False, seconds),
             "stream": echo_round_trips(address, sizes["request"], True, seconds),

@@ -13,14 +13,13 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-import sys
 import time
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 
 import numpy as np
 
-from .grpc import _process
+from .grpc import SERVER_COMMAND, SERVER_READY, running
 
 READY = "ready"
 _MAX_ERROR_MESSAGES = 5
@@ -124,9 +123,8 @@ def run(settings: LoadSettings, address: str | None = None) -> dict:
     if address is not None:
         return _measure(address, settings)
     threads = str(settings.clients + 8)  # each open stream holds a server thread
-    command = [sys.executable, "-m", "swarmnav_server.cli.server", "--host", "127.0.0.1", "--port", "0",
-               "--max-sessions", str(settings.clients + 8), "--worker-threads", threads]  # fmt: skip
-    with _process(command, "swarmnav-server listening on") as started:
+    command = [*SERVER_COMMAND, "--max-sessions", str(settings.clients + 8), "--worker-threads", threads]
+    with running(command, SERVER_READY) as started:
         return _measure(started, settings)
 
 
