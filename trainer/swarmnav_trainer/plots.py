@@ -14,6 +14,13 @@ from matplotlib.patches import Polygon  # noqa: E402
 from swarmnav_server.sim.layout import Layout  # noqa: E402
 
 
+def draw_layout(axes: plt.Axes, layout: Layout) -> None:
+    """The arena's border and its obstacles, under whatever is drawn next."""
+    axes.add_patch(Polygon(layout.border(), closed=True, fill=False, edgecolor="black", linewidth=1.5))
+    for obstacle in layout.obstacles:
+        axes.add_patch(Polygon(obstacle, closed=True, facecolor="0.6", edgecolor="0.3"))
+
+
 def plot_trajectories(
     path: Path, layout: Layout, positions: np.ndarray, restarts: np.ndarray, title: str
 ) -> None:
@@ -26,9 +33,7 @@ def plot_trajectories(
     """
     figure, axes = plt.subplots(figsize=(7, 7))
     h = layout.half_size
-    axes.add_patch(Polygon(layout.border(), closed=True, fill=False, edgecolor="black", linewidth=1.5))
-    for obstacle in layout.obstacles:
-        axes.add_patch(Polygon(obstacle, closed=True, facecolor="0.6", edgecolor="0.3"))
+    draw_layout(axes, layout)
     colours = plt.get_cmap("tab20")
     for agent in range(positions.shape[1]):
         cuts = np.flatnonzero(restarts[:, agent]) + 1

@@ -19,13 +19,13 @@ import numpy as np  # noqa: E402
 from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import Polygon  # noqa: E402
 from swarmnav_server.sim.kinematics import ACTION_NAMES  # noqa: E402
 from swarmnav_server.sim.layout import Layout  # noqa: E402
 from swarmnav_server.sim.metrics import Outcome  # noqa: E402
 from swarmnav_server.sim.scenario import Scenario  # noqa: E402
 from swarmnav_server.sim.world import World  # noqa: E402
 
+from .plots import draw_layout  # noqa: E402
 from .policies import LoadedPolicy  # noqa: E402
 
 #: The viewer's colours (static/viewer.js): a0 navigate, a1 stay, a2 forward, a3 left, a4 right, a5 back.
@@ -101,10 +101,7 @@ def render(episode: Episode, path: str | Path, fps: int = 20, every: int = 1, dp
         raise ValueError(f"--render: {path}: the file must end in .gif or .png")
     figure, axes = plt.subplots(figsize=(5.6, 6.0))
     h = episode.layout.half_size
-    border = Polygon(episode.layout.border(), closed=True, fill=False, edgecolor="black", linewidth=1.5)
-    axes.add_patch(border)
-    for obstacle in episode.layout.obstacles:
-        axes.add_patch(Polygon(obstacle, closed=True, facecolor="0.62", edgecolor="0.35"))
+    draw_layout(axes, episode.layout)
     axes.set_xlim(-h * 1.02, h * 1.02)
     axes.set_ylim(-h * 1.02, h * 1.02)
     axes.set_aspect("equal")
