@@ -79,6 +79,8 @@ class SwarmnavClient {
     this.#stub = new this.#protocol.SimulatorService(address, tls.credentials, {
       'grpc.max_receive_message_length': -1,
       'grpc.max_send_message_length': -1,
+      // A connection of its own, so clients spread over a multi-process server's processes.
+      'grpc.use_local_subchannel_pool': 1,
       ...tls.channelOptions,
       ...channelOptions,
     });

@@ -116,6 +116,10 @@ class Client:
                 ("grpc.max_send_message_length", -1),
                 ("grpc.initial_reconnect_backoff_ms", reconnect_ms),
                 ("grpc.max_reconnect_backoff_ms", max(reconnect_ms, int(_MAX_BACKOFF_S * 1000))),
+                # A connection of its own (gRPC shares one between equal channels by
+                # default), so the clients of one process spread over the processes of a
+                # `swarmnav-server --processes K`.
+                ("grpc.use_local_subchannel_pool", 1),
             ],
         )
         self._stub = simulator_pb2_grpc.SimulatorServiceStub(self._channel)

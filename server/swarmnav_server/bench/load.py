@@ -1,12 +1,13 @@
 """`swarmnav-bench load`: many concurrent sessions against one server.
 
-One `swarmnav-server` process; first one client alone (the baseline), then ``clients``
-client processes, each with its own session, stepping as fast as the server answers
-for the same wall-clock window. Reported: total agent-steps/s, step latency p50/p99 over
-every step of every client, errors, and the total against the baseline times the cores
-the server may use. Clients are processes, not threads, so the clients' own Python does
-not serialise on one GIL; on a small machine they compete with the server for the
-same cores, which the figures include.
+One `swarmnav-server` (with ``--processes`` one per core unless told otherwise); first
+one client alone (the baseline), then ``clients`` client processes, each with its own
+session, stepping as fast as the server answers for the same wall-clock window.
+Reported: total agent-steps/s, step latency p50/p99 over every step of every client,
+errors, and the total against the baseline times the cores the server may use. Clients
+are processes, not threads, so the clients' own Python does not serialise on one GIL;
+on a small machine they compete with the server for the same cores, which the figures
+include.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ class LoadSettings:
     scenario: str = "basic"
     streaming: bool = False
     baseline_seconds: float = 10.0
+    server_processes: int | None = None  # the started server's --processes; None: one per core
 
 
 def available_cores() -> int:
@@ -123,17 +125,22 @@ def run(settings: LoadSettings, address: str | None = None) -> dict:
     if address is not None:
         return _measure(address, settings)
     threads = str(settings.clients + 8)  # each open stream holds a server thread
-    command = [*SERVER_COMMAND, "--max-sessions", str(settings.clients + 8), "--worker-threads", threads]
+    processes = settings.server_processes or available_cores()
+    command = [
+        *SERVER_COMMAND, "--max-sessions", str(settings.clients + 8), "--worker-threads", threads,
+        "--processes", str(processes),
+    ]  # fmt: skip
     with running(command, SERVER_READY) as started:
-        return _measure(started, settings)
+        return _measure(started, settings, processes)
 
 
-def _measure(address: str, settings: LoadSettings) -> dict:
+def _measure(address: str, settings: LoadSettings, processes: int | None = None) -> dict:
     baseline = _drive(address, settings, 1, settings.baseline_seconds)
     load = _drive(address, settings, settings.clients, settings.seconds)
     cores = available_cores()
     return {
         "address": address,
+        "server_processes": processes,
         "agents": settings.agents,
         "worlds": settings.worlds,
         "streaming": settings.streaming,
@@ -151,7 +158,8 @@ def report(result: dict) -> str:
     mode = "streaming" if result["streaming"] else "unary"
     lines = [
         f"load benchmark: {load['clients']} clients x N={result['agents']}, W={result['worlds']}, "
-        f"{mode} Step, {result['seconds']:g} s, {result['cores']} core(s)",
+        f"{mode} Step, {result['seconds']:g} s, {result['cores']} core(s), "
+        f"server processes: {result['server_processes'] or 'unknown (--address)'}",
         f"  one client            {base['agent_steps_per_s']:>12,.0f} agent-steps/s, "
         f"p50 {base['latency_p50_ms']:.2f} ms, p99 {base['latency_p99_ms']:.2f} ms",
         f"  {load['clients']:>2} clients            {load['agent_steps_per_s']:>12,.0f} agent-steps/s, "

@@ -40,6 +40,8 @@ def parser() -> argparse.ArgumentParser:
     load.add_argument("--streaming", action="store_true", help="StreamSteps instead of unary Step")
     load.add_argument("--address", default=None, metavar="HOST:PORT",
                       help="an existing server (default: start one on loopback)")
+    load.add_argument("--server-processes", type=positive_int, default=None, metavar="K",
+                      help="--processes of the started server (default: one per core)")
     load.add_argument("--json", action="store_true", help="print one JSON object")
     train = sub.add_parser("train", help="trainer agent-steps/s, collection + PPO updates (needs torch)")
     train.add_argument("--config", default=None, help="trainer YAML config (default: the paper's)")
@@ -97,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         settings = load.LoadSettings(
             clients=args.clients, seconds=args.seconds, agents=args.agents, worlds=args.worlds,
             scenario=args.scenario, streaming=args.streaming, baseline_seconds=args.baseline_seconds,
+            server_processes=args.server_processes,
         )  # fmt: skip
         result = load.run(settings, args.address)
         print(json.dumps(result) if args.json else load.report(result))

@@ -9,6 +9,9 @@ every rpc but the health service require ``authorization: Bearer <token>``;
 ``--tls-cert``/``--tls-key`` serve TLS. Bound to anything but a loopback address without a
 token, the server warns on stderr that it is open to the network.
 
+``--processes K`` runs K server processes on the one port (`ServerGroup`): the kernel
+spreads connections over them, each keeps its own sessions and limits.
+
 ``--viewer-port PORT`` (off by default) also serves the read-only browser viewer on
 ``--host``:PORT, behind the same token and certificate; once ready it prints a second
 line, ``swarmnav-server viewer on URL``.
@@ -19,17 +22,16 @@ from __future__ import annotations
 import argparse
 import logging
 import os
-import signal
-import socket
 import sys
 
 from ..service.auth import load_tokens
 from ..service.server import ServerOptions, SimulatorServer, is_loopback
+from ..service.server_group import ServerGroup
+from ..service.shutdown_signals import ShutdownSignals
 from .arguments import listen_port, positive_float, positive_int
 
 DEFAULTS = ServerOptions()
 LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
-SHUTDOWN_SIGNALS = {signal.SIGTERM, signal.SIGINT}
 
 
 def parser() -> argparse.ArgumentParser:
@@ -49,6 +51,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--session-idle-timeout-seconds", type=positive_float,
                    default=DEFAULTS.session_idle_timeout_seconds,
                    help="an unused session is closed after this long (default %(default)s)")
+    p.add_argument("--processes", type=positive_int, default=1,
+                   help="server processes sharing the port, each with its own sessions and "
+                   "limits; more than 1 lets a server use more than one core (default %(default)s)")
     p.add_argument("--worker-threads", type=positive_int, default=DEFAULTS.worker_threads,
                    help="rpc threads; each open stream holds one (default %(default)s)")
     p.add_argument("--shutdown-grace-seconds", type=positive_float,
@@ -103,27 +108,24 @@ def exposure_warning(options: ServerOptions, address: str) -> str | None:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format=LOG_FORMAT)
-    # The handlers do nothing in Python; the signal's number reaches `wakeup` through
-    # set_wakeup_fd. (A handler that set an Event could deadlock: it runs on the main
-    # thread, maybe while that thread holds the Event's lock inside wait().)
-    wakeup, notify = socket.socketpair()
-    notify.setblocking(False)
-    signal.set_wakeup_fd(notify.fileno(), warn_on_full_buffer=False)
-    for signum in SHUTDOWN_SIGNALS:
-        signal.signal(signum, lambda *_: None)
+    signals = ShutdownSignals()
     try:
-        server = SimulatorServer(options_from(args)).start()
+        options = options_from(args)
+        if args.processes > 1:
+            server: SimulatorServer | ServerGroup = ServerGroup(options, args.processes).start()
+        else:
+            server = SimulatorServer(options).start()
     except (RuntimeError, OSError, ValueError) as exc:
         print(f"swarmnav-server: {exc}", file=sys.stderr)
         return 1
-    warning = exposure_warning(server.options, server.address)
+    warning = exposure_warning(options, server.address)
     if warning:
         print(warning, file=sys.stderr, flush=True)
     print(f"swarmnav-server listening on {server.address}", flush=True)
-    if server.viewer is not None:
+    if isinstance(server, SimulatorServer) and server.viewer is not None:
         print(f"swarmnav-server viewer on {server.viewer.url}", flush=True)
-    received = wakeup.recv(1)[0]
-    logging.getLogger(__name__).info("%s received, shutting down", signal.Signals(received).name)
+    received = signals.wait()
+    logging.getLogger(__name__).info("%s received, shutting down", received.name)
     server.stop()
     return 0
 

@@ -61,6 +61,9 @@ class ServerOptions:
     tls_key: str | None = None  # PEM private key of tls_cert
     #: The browser viewer's port on ``host`` (0: any free port); None = no viewer.
     viewer_port: int | None = None
+    #: Bind with SO_REUSEPORT, sharing the port with the other processes of a
+    #: `ServerGroup`; off, a port already in use is refused.
+    share_port: bool = False
 
     @property
     def limits(self) -> Limits:
@@ -172,7 +175,7 @@ class SimulatorServer:
             options=[
                 ("grpc.max_receive_message_length", options.max_message_bytes),
                 ("grpc.max_send_message_length", options.max_message_bytes),
-                ("grpc.so_reuseport", 0),
+                ("grpc.so_reuseport", int(options.share_port)),
             ],
         )
         add_to_server(servicer, self._grpc)
