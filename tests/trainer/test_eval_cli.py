@@ -90,6 +90,26 @@ def test_the_committed_checkpoint_beats_navigate(capsys):
     assert trained["collision_rate"] < navigate["collision_rate"] - 0.3
 
 
+def test_a_temperature_samples_the_checkpoint_and_a_bad_one_is_refused(capsys):
+    from pathlib import Path
+
+    checkpoint = Path(__file__).resolve().parents[2] / "checkpoints" / "basic-hybrid-4fc.pt"
+    args = ["--checkpoint", str(checkpoint), "--scenario", "circle_transport", "--trials", "20",
+            "--max-steps", "3000", "--json"]  # fmt: skip
+    assert eval_cli.main([*args, "--temperature", "0.3"]) == 0
+    tempered = json.loads(capsys.readouterr().out)
+    assert tempered["policy"] == "hybrid (basic-hybrid-4fc.pt, temperature 0.3)"
+    assert tempered["results"][0]["trials"] == 20  # greedy agents deadlock here; sampled ones arrive
+    assert tempered["results"][0]["success_rate"] > 0.5
+    for bad in ("-1", "nan", "inf"):
+        with pytest.raises(SystemExit) as caught:
+            eval_cli.main([*args, "--temperature", bad])
+        assert caught.value.code == 2
+        assert "--temperature" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # one way of choosing actions at a time
+        eval_cli.main([*args, "--temperature", "0.5", "--sample"])
+
+
 def test_tables_refuse_a_trial_count_below_one():
     from swarmnav_trainer.cli import tables
 

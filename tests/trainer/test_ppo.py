@@ -61,3 +61,25 @@ def test_a0_prior_starts_the_policy_near_navigate():
     probs = model.distribution(torch.randn(100, 4), torch.ones(100, 6, dtype=torch.bool)).probs
     expected = math.exp(3.0) / (math.exp(3.0) + 5)  # the head's other logits start near 0
     assert probs[:, 0].mean().item() == pytest.approx(expected, abs=0.02)
+
+
+def test_sampling_at_a_temperature_spans_greedy_to_the_trained_distribution():
+    torch.manual_seed(0)
+    model = ActorCritic(4, 6, ModelConfig(hidden_units=8, layers=2, a0_prior=0.0))
+    with torch.no_grad():
+        model.actor[-1].weight *= 300  # spread the logits as training does (the init is ~flat)
+    obs = torch.randn(2000, 4)
+    mask = torch.ones(2000, 6, dtype=torch.bool)
+    mask[:, 1] = False
+    greedy = model.greedy(obs, mask)
+    assert torch.equal(model.sample(obs, mask, 0.0), greedy)
+    assert torch.equal(model.sample(obs, mask, 1e-3, torch.Generator().manual_seed(1)), greedy)
+    warm = model.sample(obs, mask, 1.0, torch.Generator().manual_seed(1))
+    assert 0.05 < (warm != greedy).float().mean() < 0.95
+    hot = model.sample(obs, mask, 1e4, torch.Generator().manual_seed(1))
+    assert (hot != 1).all()  # a masked action stays impossible at any temperature
+    assert len(hot.unique()) == 5  # nearly uniform over the 5 allowed
+    # temperature 1 draws the trained distribution: the same draws as act() from one seed
+    one = model.sample(obs, mask, 1.0, torch.Generator().manual_seed(2))
+    acted = model.act(obs, mask, torch.Generator().manual_seed(2))[0]
+    assert (one == acted).float().mean() > 0.99

@@ -68,6 +68,21 @@ class ActorCritic(nn.Module):
         logits = self.actor(obs).masked_fill(~action_mask, -torch.inf)
         return logits.argmax(-1)
 
+    @torch.no_grad()
+    def sample(
+        self,
+        obs: torch.Tensor,
+        action_mask: torch.Tensor,
+        temperature: float,
+        generator: torch.Generator | None = None,
+    ) -> torch.Tensor:
+        """Actions drawn from softmax(logits / temperature) over the allowed ones; 0 = `greedy`,
+        1 = the trained distribution (as `act`)."""
+        if temperature == 0:
+            return self.greedy(obs, action_mask)
+        logits = self.actor(obs).masked_fill(~action_mask, -torch.inf) / temperature
+        return torch.multinomial(torch.softmax(logits, -1), 1, generator=generator).squeeze(-1)
+
     def evaluate(
         self, obs: torch.Tensor, action_mask: torch.Tensor, actions: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

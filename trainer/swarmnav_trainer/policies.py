@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,12 +51,13 @@ def builtin_policy(name: str, seed: int = 0) -> LoadedPolicy:
 
 
 class CheckpointPolicy:
-    """A trained model acting on stacked observations, greedily or by sampling."""
+    """A trained model acting on stacked observations: greedily (temperature 0) or by
+    sampling softmax(logits / temperature)."""
 
-    def __init__(self, model: Any, frame_stack: int, greedy: bool, seed: int) -> None:
+    def __init__(self, model: Any, frame_stack: int, temperature: float, seed: int) -> None:
         import torch
 
-        self.model, self.frame_stack, self.greedy = model, frame_stack, greedy
+        self.model, self.frame_stack, self.temperature = model, frame_stack, temperature
         self.generator = torch.Generator().manual_seed(seed)
         self._stack: ObservationStack | None = None
         self._restarted: np.ndarray | None = None
@@ -78,23 +80,31 @@ class CheckpointPolicy:
             self._restarted[:] = False
         obs = torch.from_numpy(inputs)
         mask = torch.from_numpy(np.array(action_mask, dtype=bool))
-        with torch.no_grad():
-            if self.greedy:
-                return self.model.greedy(obs, mask).numpy()
-            return self.model.act(obs, mask, self.generator)[0].numpy()
+        return self.model.sample(obs, mask, self.temperature, self.generator).numpy()
 
 
-def checkpoint_policy(path: str | Path, greedy: bool = True, seed: int = 0) -> LoadedPolicy:
-    """Load a trainer checkpoint (imports torch); greedy takes each agent's most probable action."""
+def check_temperature(value: float) -> float:
+    """``value`` if it is a finite number >= 0, else ValueError naming ``temperature``."""
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"temperature: must be a finite number >= 0, got {value!r}")
+    return value
+
+
+def checkpoint_policy(path: str | Path, temperature: float = 0.0, seed: int = 0) -> LoadedPolicy:
+    """Load a trainer checkpoint (imports torch). Temperature 0 takes each agent's most
+    probable action; T > 0 samples softmax(logits / T) (1 = the trained distribution)."""
+    check_temperature(temperature)
     from .checkpoint import load_model, read_checkpoint
     from .train import world_overrides
 
     payload = read_checkpoint(path)
     model, config = load_model(payload)
     name = f"{config.run.method} ({Path(path).name})"
+    if temperature:
+        name = f"{config.run.method} ({Path(path).name}, temperature {temperature:g})"
     return LoadedPolicy(
         name,
-        lambda: CheckpointPolicy(model, config.model.frame_stack, greedy, seed),
+        lambda: CheckpointPolicy(model, config.model.frame_stack, temperature, seed),
         WorldConfig.from_dict(world_overrides(config)),
         payload.get("progress", []),
     )

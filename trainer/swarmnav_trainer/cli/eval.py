@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from swarmnav_server.cli.arguments import positive_int
+from swarmnav_server.cli.arguments import non_negative_float, positive_int
 from swarmnav_server.cli.scenarios import resolve_scenario
 from swarmnav_server.sim.evaluation import EvaluationResult, markdown_table
 from swarmnav_server.sim.policies import POLICY_NAMES
@@ -43,9 +43,16 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--worlds", type=positive_int, default=1)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-steps", type=positive_int, default=1_000_000, help="give up after this many steps")
-    p.add_argument(
-        "--sample", action="store_true", help="sample checkpoint actions instead of the most probable"
-    )
+    acting = p.add_mutually_exclusive_group()
+    acting.add_argument(
+        "--temperature", type=non_negative_float, default=0.0, metavar="T",
+        help="checkpoint actions: 0 = the most probable (default); T > 0 samples "
+        "softmax(logits / T)",
+    )  # fmt: skip
+    acting.add_argument(
+        "--sample", action="store_const", const=1.0, dest="temperature",
+        help="sample the trained distribution (= --temperature 1)",
+    )  # fmt: skip
     p.add_argument(
         "--out", help="folder for results.csv/json and PNGs (trajectories, crowdedness, learning curve)"
     )
@@ -65,7 +72,7 @@ def parser() -> argparse.ArgumentParser:
 
 def load_policy(args: argparse.Namespace) -> LoadedPolicy:
     if args.checkpoint:
-        return checkpoint_policy(args.checkpoint, greedy=not args.sample, seed=args.seed)
+        return checkpoint_policy(args.checkpoint, temperature=args.temperature, seed=args.seed)
     return builtin_policy(args.policy or "navigate", args.seed)
 
 

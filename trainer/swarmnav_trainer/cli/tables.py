@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from swarmnav_server.cli.arguments import positive_int
+from swarmnav_server.cli.arguments import non_negative_float, positive_int
 
 from ..paper import PAPER, markdown, measure
 from ..policies import LoadedPolicy, builtin_policy, checkpoint_policy
@@ -27,6 +27,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--trials", type=positive_int, default=20000, help="trials per row (the paper's protocol)")
     p.add_argument("--max-steps", type=positive_int, default=200_000, help="steps per row at most")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--temperature", type=non_negative_float, default=0.0, metavar="T",
+                   help="checkpoint actions: 0 = the most probable (default); T > 0 samples "
+                   "softmax(logits / T)")
     p.add_argument("--json", help="also write every figure to this JSON file")
     return p  # fmt: skip
 
@@ -37,7 +40,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for item in args.checkpoint:
             name, _, path = item.rpartition("=")
-            policies[name or Path(path).stem] = checkpoint_policy(path, seed=args.seed)
+            policy = checkpoint_policy(path, temperature=args.temperature, seed=args.seed)
+            policies[name or Path(path).stem] = policy
     except ValueError as error:
         print(f"swarmnav-tables: {error}", file=sys.stderr)
         return 2
