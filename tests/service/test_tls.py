@@ -132,3 +132,29 @@ def test_the_command_serves_tls(start_server_process, pki: Pki, tmp_path: Path, 
     assert "(TLS, Tokens(1 from" in proc.logs()
     assert cli.main(["--port", "0", "--tls-cert", str(pki.cert)]) == 1
     assert "--tls-cert and --tls-key: give both, or neither" in capsys.readouterr().err
+
+
+def test_the_gymnasium_and_pettingzoo_adapters_reach_a_server_with_a_token_and_tls(
+    make_server: Callable[..., SimulatorServer], pki: Pki
+) -> None:
+    from swarmnav.gymnasium import SwarmnavVectorEnv
+    from swarmnav.pettingzoo import SwarmnavParallelEnv
+
+    server = make_server(tokens=Tokens([TOKEN], "test"), tls_cert=str(pki.cert), tls_key=str(pki.key))
+    options = {"token": TOKEN, "tls_ca": pki.ca}
+    vector = SwarmnavVectorEnv(
+        server.address, timeout=FIRST_RESET_S, client_options=options, scenario="basic", agent_count=3
+    )
+    vector.reset(seed=1)
+    vector.step(vector.action_space.sample())
+    assert vector.client.tls
+    vector.close()
+    parallel = SwarmnavParallelEnv(
+        server.address, timeout=FIRST_RESET_S, client_options=options, scenario="basic", agent_count=3
+    )
+    parallel.reset(seed=1)
+    parallel.step({agent: 0 for agent in parallel.agents})
+    parallel.close()
+    with pytest.raises(UnauthenticatedError):  # the options are what let it in
+        SwarmnavVectorEnv(server.address, timeout=FIRST_RESET_S, client_options={"tls_ca": pki.ca},
+                          scenario="basic", agent_count=3)  # fmt: skip

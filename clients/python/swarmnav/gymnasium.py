@@ -54,6 +54,8 @@ class SwarmnavVectorEnv(gymnasium.vector.VectorEnv):
     Args:
         target: ``host:port`` of the server.
         timeout, retries, streaming: as for :class:`swarmnav.Client`.
+        client_options: the other keyword arguments of :class:`swarmnav.Client`:
+            ``token``, ``token_file``, ``tls_ca``, ``tls_server_name``, ``backoff``.
         **reset_args: parameters of :meth:`swarmnav.Client.reset` other than ``seed``
             (``scenario``, ``agent_count``, ``world_count``, ``config``, ...).
     """
@@ -67,11 +69,14 @@ class SwarmnavVectorEnv(gymnasium.vector.VectorEnv):
         timeout: float | None = 10.0,
         retries: int = 3,
         streaming: bool = False,
+        client_options: Mapping[str, Any] | None = None,
         **reset_args: Any,
     ) -> None:
         if "seed" in reset_args:
             raise TypeError("seed: pass it to reset(seed=...), not to the constructor")
-        self.client = Client(target, timeout=timeout, retries=retries, streaming=streaming)
+        self.client = Client(
+            target, timeout=timeout, retries=retries, streaming=streaming, **(client_options or {})
+        )
         self._reset_args: Mapping[str, Any] = reset_args
         try:
             self.client.reset(seed=0, **reset_args)

@@ -5,6 +5,7 @@ Needs the ``pettingzoo`` extra (``pip install 'swarmnav[pettingzoo]'``).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -47,6 +48,8 @@ class SwarmnavParallelEnv(ParallelEnv):
         target: ``host:port`` of the server.
         max_cycles: Steps per episode; None for an episode that never ends.
         timeout, retries, streaming: as for :class:`swarmnav.Client`.
+        client_options: the other keyword arguments of :class:`swarmnav.Client`:
+            ``token``, ``token_file``, ``tls_ca``, ``tls_server_name``, ``backoff``.
         **reset_args: parameters of :meth:`swarmnav.Client.reset` other than ``seed``.
     """
 
@@ -64,6 +67,7 @@ class SwarmnavParallelEnv(ParallelEnv):
         timeout: float | None = 10.0,
         retries: int = 3,
         streaming: bool = False,
+        client_options: Mapping[str, Any] | None = None,
         **reset_args: Any,
     ) -> None:
         if "seed" in reset_args:
@@ -71,7 +75,9 @@ class SwarmnavParallelEnv(ParallelEnv):
         if max_cycles is not None and (not isinstance(max_cycles, int) or max_cycles < 1):
             raise ValueError(f"max_cycles: must be an integer >= 1 or None, got {max_cycles!r}")
         self.max_cycles = max_cycles
-        self.client = Client(target, timeout=timeout, retries=retries, streaming=streaming)
+        self.client = Client(
+            target, timeout=timeout, retries=retries, streaming=streaming, **(client_options or {})
+        )
         self._reset_args = reset_args
         try:
             self.client.reset(seed=0, **reset_args)
