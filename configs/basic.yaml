@@ -1,8 +1,10 @@
 # The default run (`make train`): the paper's setup (Table 1, as in paper_table1.yaml) on the
-# basic scenario with N = 80 and 4 x 256 fully connected layers, with bigger rollouts:
-# 16,384 agent-steps per update (about 100 steps of each of the 160 agents) in minibatches
-# of 4,096, 4 epochs, 10 M agent-steps. With Table 1's 2,048 (13 steps per agent) the
-# policy learned slower and to a lower success and a higher EDP (README, Training).
+# basic scenario with N = 80 and 4 x 256 fully connected layers, with bigger rollouts and a
+# longer, gentler schedule: 16,384 agent-steps per update (about 100 steps of each of the
+# 160 agents) in minibatches of 4,096, 4 epochs, 14 M agent-steps at a learning rate of
+# 2e-4 decaying to 0. With Table 1's 2,048 (13 steps per agent) the policy learned slower
+# and to a lower success and a higher EDP; with 3e-4 over 10 M, the best checkpoint scored
+# below this run's last one at N = 40, 80 and 120 (README, Results).
 env:
   scenario: basic
   agents: 80
@@ -17,7 +19,7 @@ ppo:
   gamma: 0.99
   gae_lambda: 0.95
   clip: 0.1
-  learning_rate: 3.0e-4
+  learning_rate: 2.0e-4   # Table 1: 3e-4
   anneal_lr: true
   buffer_size: 16384   # Table 1: 2048
   batch_size: 4096     # Table 1: 2048
@@ -25,5 +27,5 @@ ppo:
   entropy_coef: 0.0005
 run:
   method: hybrid
-  total_steps: 10000000   # Table 1: 5 M
+  total_steps: 14000000   # Table 1: 5 M
   checkpoint_every: 50
