@@ -6,6 +6,7 @@ import os
 import signal
 import socket
 import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -13,10 +14,11 @@ from pathlib import Path
 import grpc
 import numpy as np
 import pytest
-from conftest import HOST, server_command
 from swarmnav import Client, SwarmnavError
 from swarmnav_server.service.server_group import probe_port
 
+HOST = "127.0.0.1"
+SERVER_COMMAND = [sys.executable, "-m", "swarmnav_server.cli.server"]
 CLIENTS = 16  # all on one of two processes by chance: 2 ** -15
 WAIT_S = 60.0
 
@@ -146,7 +148,7 @@ def test_the_processes_die_with_a_killed_parent(start_server_process):
 
 def run_server(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [*server_command(), "--host", HOST, *args], capture_output=True, text=True, timeout=120
+        [*SERVER_COMMAND, "--host", HOST, *args], capture_output=True, text=True, timeout=120
     )
 
 
