@@ -93,8 +93,6 @@ def test_processes_share_the_port_and_the_kernel_spreads_connections(start_serve
         held = {pid: established_connections(pid, proc.port) for pid in members}
         assert sum(held.values()) == CLIENTS, held
         assert all(count >= 1 for count in held.values()), held
-        # --max-sessions is per process: together they hold more than one process may
-        assert max(held.values()) <= CLIENTS
     finally:
         for client in clients:
             client.close()

@@ -131,12 +131,6 @@ class ServerGroup:
     def address(self) -> str:
         return host_port(self.options.host, self.port)
 
-    @property
-    def pids(self) -> list[int]:
-        """The process ids of the members now running."""
-        with self._lock:
-            return [m.pid for m in self._members if m is not None and m.pid is not None and m.is_alive()]
-
     def start(self) -> ServerGroup:
         """Start every process; the first checks the port (or picks one).
 
