@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import ctypes
 import queue
-import signal
 import subprocess
 import sys
 import threading
 from collections.abc import Sequence
 from types import TracebackType
 
+from swarmnav_server.parent_death import die_with_parent
+
 READY_PREFIX = "swarmnav-server listening on "
-PR_SET_PDEATHSIG = 1  # prctl option: the signal a child gets when its parent exits
 
 
 class LocalServer:
@@ -40,7 +39,7 @@ class LocalServer:
             stderr=subprocess.PIPE,
             text=True,
             start_new_session=True,  # a terminal's Ctrl-C reaches the trainer only; it stops the server
-            preexec_fn=_die_with_parent,
+            preexec_fn=die_with_parent,  # SIGTERM when the trainer dies, however it dies
         )
         self.address = self._wait_ready(startup_timeout_s)
 
@@ -89,11 +88,3 @@ class LocalServer:
     ) -> None:
         self.stop()
 
-
-_LIBC = ctypes.CDLL(None) if sys.platform.startswith("linux") else None  # loaded before any fork
-
-
-def _die_with_parent() -> None:
-    """In the child, before exec: Linux sends it SIGTERM when the trainer dies, however it dies."""
-    if _LIBC is not None:
-        _LIBC.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)

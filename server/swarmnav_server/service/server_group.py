@@ -17,11 +17,9 @@ SIGTERM too if the parent dies (PR_SET_PDEATHSIG).
 
 from __future__ import annotations
 
-import ctypes
 import logging
 import multiprocessing as mp
 import os
-import signal
 import socket
 import sys
 import threading
@@ -29,13 +27,13 @@ from dataclasses import replace
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 
+from ..parent_death import die_with_parent
 from .server import ServerOptions, SimulatorServer, host_port
 from .shutdown_signals import ShutdownSignals
 
 log = logging.getLogger(__name__)
 
 READY = "ready"
-PR_SET_PDEATHSIG = 1  # prctl option: the signal a process gets when its parent exits
 MEMBER_LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s [%(processName)s]: %(message)s"
 
 
@@ -66,10 +64,9 @@ def probe_port(host: str, port: int) -> int:
 
 
 def _die_with_parent() -> None:
-    """Ask Linux for SIGTERM when the parent exits; exit now if it already has."""
+    """SIGTERM when the parent exits (`die_with_parent`); exit now if it already has."""
     parent = os.getppid()
-    if sys.platform.startswith("linux"):
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    die_with_parent()
     if os.getppid() != parent:  # the parent died before prctl took effect
         sys.exit(0)
 
