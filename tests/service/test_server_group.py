@@ -7,8 +7,6 @@ import signal
 import socket
 import subprocess
 import sys
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import grpc
@@ -16,20 +14,12 @@ import numpy as np
 import pytest
 from swarmnav import Client, SwarmnavError
 from swarmnav_server.service.server_group import probe_port
+from waiting import wait_until
 
 HOST = "127.0.0.1"
 SERVER_COMMAND = [sys.executable, "-m", "swarmnav_server.cli.server"]
 CLIENTS = 16  # all on one of two processes by chance: 2 ** -15
 WAIT_S = 60.0
-
-
-def wait_until(condition: Callable[[], bool], timeout_s: float = WAIT_S) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        time.sleep(0.05)
-    return condition()
 
 
 def member_pids(parent: int) -> set[int]:
@@ -107,7 +97,7 @@ def test_a_process_that_dies_is_restarted_and_the_others_keep_their_sessions(sta
         victim = next(pid for pid in members if established_connections(pid, proc.port))
         held_by_survivor = established_connections((members - {victim}).pop(), proc.port)
         os.kill(victim, signal.SIGKILL)
-        assert wait_until(lambda: len(member_pids(proc.process.pid) - {victim}) == 2), proc.logs()
+        assert wait_until(lambda: len(member_pids(proc.process.pid) - {victim}) == 2, WAIT_S), proc.logs()
         assert "exited with code -9; its sessions are lost; restarting it" in proc.logs()
         stepped = 0
         for client in clients:  # the survivor's sessions step on; the victim's are gone

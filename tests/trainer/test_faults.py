@@ -28,6 +28,7 @@ from swarmnav_trainer.config import ConfigError, TrainConfig
 from swarmnav_trainer.reporting import PROGRESS_NAME, read_progress
 from swarmnav_trainer.train import CHECKPOINT_NAME, session_seed, train
 from trainer_configs import tiny_config
+from waiting import wait_until
 
 HOST = "127.0.0.1"
 READY_PREFIX = "swarmnav-server listening on "
@@ -115,15 +116,6 @@ def rows_done(run_dir: Path) -> int:
         return 0
 
 
-def wait_until(condition: Callable[[], bool], timeout_s: float = WAIT_S, period_s: float = 0.005) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        time.sleep(period_s)
-    return False
-
-
 def in_background(work: Callable[[], None]) -> Callable[[], None]:
     """Run ``work`` in a thread; the returned join re-raises what it raised."""
     failures: list[BaseException] = []
@@ -168,7 +160,8 @@ def test_a_run_survives_two_server_kills(restartable_server, tmp_path, capsys):
 
     def kill_twice() -> None:
         for after in (5, 15):
-            assert wait_until(lambda after=after: rows_done(run_dir) >= after), f"no update {after}"
+            done = wait_until(lambda after=after: rows_done(run_dir) >= after, WAIT_S, 0.005)
+            assert done, f"no update {after}"
             server.kill()
             time.sleep(0.2)  # down for a while: the trainer sees refused connections
             server.start()
@@ -194,7 +187,7 @@ def test_the_cli_gives_up_after_the_reconnect_budget(restartable_server, tmp_pat
     config_path = write_config(tmp_path / "small.yaml", small_config(total_steps=10**9))
 
     def kill_for_good() -> None:
-        assert wait_until(lambda: rows_done(run_dir) >= 2), "training never started"
+        assert wait_until(lambda: rows_done(run_dir) >= 2, WAIT_S, 0.005), "training never started"
         server.kill()
 
     join = in_background(kill_for_good)
@@ -222,7 +215,7 @@ def test_a_stop_request_while_reconnecting_keeps_the_completed_updates(
     monkeypatch.setattr(train_module, "log", logged.append)
 
     def kill_for_good() -> None:
-        assert wait_until(lambda: rows_done(run_dir) >= 2), "training never started"
+        assert wait_until(lambda: rows_done(run_dir) >= 2, WAIT_S, 0.005), "training never started"
         server.kill()
 
     join = in_background(kill_for_good)
@@ -301,9 +294,9 @@ def test_a_trainer_killed_as_its_temporary_checkpoint_appears_resumes(server_add
     command = [TRAIN_SCRIPT, *train_args(server_address, run_dir, config_path)]
     trainer = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        assert wait_until(lambda: (run_dir / CHECKPOINT_NAME).exists(), period_s=0.001), "no first checkpoint"
+        assert wait_until(lambda: (run_dir / CHECKPOINT_NAME).exists(), WAIT_S, 0.001), "no first checkpoint"
         saving = lambda: any(run_dir.glob("checkpoint.pt.*.tmp")) or trainer.poll() is not None  # noqa: E731
-        seen = wait_until(saving, period_s=0.0002) and trainer.poll() is None
+        seen = wait_until(saving, WAIT_S, 0.0002) and trainer.poll() is None
         trainer.send_signal(signal.SIGKILL)
         code = trainer.wait(timeout=WAIT_S)
     finally:
