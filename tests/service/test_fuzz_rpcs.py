@@ -363,6 +363,7 @@ RESET_FIELDS = {
     "config.turn_unit": ENUMS,
     "config.observation": ENUMS,
     "config.mask_a0": st.booleans(),
+    "config.mask_blocked_moves": st.booleans(),
 }  # fmt: skip
 
 

@@ -84,7 +84,7 @@ def test_get_spec(stub, server):
     config = spec.default_config
     for name in ("agent_radius", "speed", "turn_rate", "max_trial_steps", "safe_distance",
                  "arrival_radius", "ray_count", "ray_range", "mask_a0", "nav_margin",
-                 "min_trip_length", "rewards"):  # fmt: skip
+                 "min_trip_length", "rewards", "mask_blocked_moves"):  # fmt: skip
         assert config.HasField(name), name
     assert config.turn_unit == pb.TURN_UNIT_DEGREES
     assert config.observation == pb.OBSERVATION_PRESET_DEFAULT
@@ -305,6 +305,23 @@ def test_masked_actions_are_refused(stub):
                       grpc.StatusCode.INVALID_ARGUMENT, "actions.actions[2]")  # fmt: skip
     assert "masked" in details
     assert step(stub, session, np.ones(6)).batch.step_index == 1
+
+
+def test_blocked_moves_are_masked_per_agent_and_refused(stub):
+    response = reset(stub, **SMALL, config=pb.WorldConfig(mask_blocked_moves=True))
+    session, mask = response.session_id, from_tensor(response.batch.decision_steps.action_mask)
+    for _ in range(60):  # back away from the goals until a border blocks someone
+        if not mask[:, 5].all():
+            break
+        mask = from_tensor(step(stub, session, np.full(6, 5)).batch.decision_steps.action_mask)
+    blocked = int(np.flatnonzero(~mask[:, 5])[0])
+    assert mask[:, [0, 1, 3, 4]].all()
+    actions = np.ones(6)
+    actions[blocked] = 5
+    details = refused(stub.Step, step_request(session, actions), grpc.StatusCode.INVALID_ARGUMENT,
+                      f"actions.actions[{blocked}]")  # fmt: skip
+    assert "masked" in details
+    assert step(stub, session, np.ones(6)).batch.decision_steps.HasField("action_mask")
 
 
 @pytest.mark.parametrize(

@@ -10,6 +10,8 @@ from hypothesis.extra.numpy import arrays
 from swarmnav_server.sim.collisions import (
     agent_contacts,
     agent_contacts_reference,
+    blocked_moves,
+    blocked_moves_reference,
     static_contacts,
     static_contacts_reference,
 )
@@ -73,6 +75,17 @@ def test_border_and_obstacle_edges_are_static(contacts):
     assert contacts(previous, positions, static, R).tolist() == [[True, False, True, False]]
 
 
+@pytest.mark.parametrize("blocked", [blocked_moves, blocked_moves_reference], ids=["numba", "numpy"])
+def test_a_move_is_blocked_when_it_would_sweep_into_a_wall(blocked):
+    # The thin wall at x = 0; agents facing +x at x = -1.8 (forward blocked), at x = 1.8
+    # (backward blocked), at x = -10 (neither), and facing +y at x = -1.5 (neither: the
+    # move runs along the wall, 1.5 > r from it).
+    positions = np.array([[[-1.8, 0.0], [1.8, 0.0], [-10.0, 0.0], [-1.5, 0.0]]])
+    headings = np.array([[0.0, 0.0, 0.0, np.pi / 2]])
+    got = blocked(positions, headings, index(THIN_WALL), R, 1.0)
+    assert got.tolist() == [[[True, False], [False, True], [False, False], [False, False]]]
+
+
 def test_bad_inputs_are_refused():
     positions = np.zeros((1, 2, 2))
     with pytest.raises(ValueError, match="positions"):
@@ -81,6 +94,8 @@ def test_bad_inputs_are_refused():
         static_contacts(positions[:, :1], positions, index(THIN_WALL), R)
     with pytest.raises(ValueError, match="static"):
         static_contacts(positions, positions, index(THIN_WALL, THIN_WALL), R)
+    with pytest.raises(ValueError, match="headings"):
+        blocked_moves(positions, np.zeros((1, 3)), index(THIN_WALL), R, 1.0)
 
 
 def dense(shape, elements):
@@ -120,4 +135,15 @@ def test_compiled_agent_contacts_match_reference(motion, distance):
     positions = motion[1]
     np.testing.assert_array_equal(
         agent_contacts(positions, distance), agent_contacts_reference(positions, distance)
+    )
+
+
+@settings(max_examples=100, deadline=None)
+@given(motions(), st.sampled_from([0.5, 1.0, 6.0]))
+def test_compiled_blocked_moves_match_reference(motion, speed):
+    positions, moved, static, radius = motion
+    headings = np.arctan2(moved[..., 1] - positions[..., 1], moved[..., 0] - positions[..., 0])
+    np.testing.assert_array_equal(
+        blocked_moves(positions, headings, static, radius, speed),
+        blocked_moves_reference(positions, headings, static, radius, speed),
     )

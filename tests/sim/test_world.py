@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from swarmnav_server.sim.collisions import blocked_moves_reference
 from swarmnav_server.sim.config import WorldConfig
-from swarmnav_server.sim.kinematics import FORWARD, NAVIGATE, STAY
+from swarmnav_server.sim.kinematics import BACKWARD, FORWARD, NAVIGATE, STAY
 from swarmnav_server.sim.metrics import Outcome, extra_distance
 from swarmnav_server.sim.observation import observation_size
 from swarmnav_server.sim.scenario import builtin_scenarios
+from swarmnav_server.sim.spatial import StaticIndex
 from swarmnav_server.sim.world import World
 
 REWARDS = WorldConfig().rewards
@@ -105,6 +107,49 @@ def test_pure_rl_masks_a0(basic):
     assert not batch.action_mask[:, NAVIGATE].any() and batch.action_mask[:, 1:].all()
     with pytest.raises(ValueError, match=r"actions\[1\]: action 0"):
         world.step(np.array([1, 0, 1]))
+
+
+def test_blocked_moves_are_masked_every_step_and_never_collide():
+    scenario = builtin_scenarios()["four_wall"]
+    world = World(scenario, WorldConfig(mask_blocked_moves=True), agent_count=30, world_count=2, seed=3)
+    batch = world.reset()
+    static = StaticIndex.build([w.segments() for w in world.layouts], np.full(2, 100.0), 21.0)
+    rng = np.random.default_rng(0)
+    masked = 0
+    for _ in range(400):
+        blocked = blocked_moves_reference(world.positions, world.headings, static, 1.0, 1.0).reshape(-1, 2)
+        assert batch.action_mask[:, [FORWARD, BACKWARD]].tolist() == (~blocked).tolist()
+        assert batch.action_mask[:, [NAVIGATE, STAY, 3, 4]].all()
+        assert not batch.action_mask.flags.writeable
+        masked += int(blocked.sum())
+        # backward and forward mostly, among the allowed actions: never into a wall
+        scores = rng.random((60, 6)) * batch.action_mask * np.array([1, 0.1, 3, 0.5, 0.5, 3])
+        batch = world.step(scores.argmax(1))
+        assert Outcome.COLLIDED_STATIC not in batch.outcomes
+    assert masked > 100
+
+
+def test_a_masked_move_is_refused_and_changes_nothing(basic):
+    world, _ = make(basic, 2, mask_blocked_moves=True)
+    twin, _ = make(basic, 2, mask_blocked_moves=True)
+    for w in (world, twin):
+        w.place(0, (0.0, 98.5), (0.0, 0.0), heading=-np.pi / 2)  # its back to the border
+        w.place(1, (0.0, 0.0), (50.0, 0.0))
+        batch = w.step(np.array([STAY, STAY]))
+    assert batch.action_mask[0].tolist() == [True, True, True, True, True, False]
+    assert batch.action_mask[1].all()
+    with pytest.raises(ValueError, match=r"actions\[0\]: action 5 \(backward\) is masked .*static obstacle"):
+        world.step(np.array([BACKWARD, NAVIGATE]))
+    good = np.array([FORWARD, NAVIGATE])
+    np.testing.assert_array_equal(world.step(good).observations, twin.step(good).observations)
+
+
+def test_without_the_option_no_move_is_masked(basic):
+    world, _ = make(basic, 1)
+    world.place(0, (0.0, 98.5), (0.0, 0.0), heading=-np.pi / 2)
+    batch = world.step(np.array([STAY]))
+    assert batch.action_mask.all()
+    assert world.step(np.array([BACKWARD])).outcomes.tolist() == [Outcome.COLLIDED_STATIC]
 
 
 @pytest.mark.parametrize(

@@ -35,6 +35,25 @@ def test_parallel_steps_are_bit_identical_to_serial_ones(scenario, worlds, threa
     assert ended > 0  # the re-initialisation path ran
 
 
+def test_blocked_move_masks_are_bit_identical_on_threads():
+    config = WorldConfig(mask_blocked_moves=True)
+    serial, parallel = (
+        World(builtin_scenarios()["four_wall"], config, agent_count=30, world_count=3, seed=2, threads=t)
+        for t in (1, 2)
+    )
+    batches = (serial.reset(), parallel.reset())
+    rng = np.random.default_rng(1)
+    masked = 0
+    for _ in range(150):
+        # backward and forward mostly, among the allowed actions
+        scores = rng.random((90, 6)) * batches[0].action_mask * np.array([1, 0.1, 3, 0.5, 0.5, 3])
+        batches = (serial.step(scores.argmax(1)), parallel.step(scores.argmax(1)))
+        assert batches[0].action_mask.tobytes() == batches[1].action_mask.tobytes()
+        assert batches[0].observations.tobytes() == batches[1].observations.tobytes()
+        masked += int((~batches[0].action_mask).sum())
+    assert masked > 0
+
+
 def test_a_refused_step_changes_no_chunk():
     world = World(builtin_scenarios()["basic"], WorldConfig(), agent_count=10, world_count=4, threads=2)
     world.reset()

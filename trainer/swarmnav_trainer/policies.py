@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +29,15 @@ class LoadedPolicy:
     start: Callable[[], Policy]
     world_config: WorldConfig
     progress: list[dict]  # learning curve rows of a checkpoint (empty for built-ins)
+
+
+def with_blocked_moves_masked(policy: LoadedPolicy) -> LoadedPolicy:
+    """``policy`` in its world config with ``mask_blocked_moves`` on: a2 / a5 are masked
+    where they would hit a static obstacle (a no-op when it was trained that way)."""
+    if policy.world_config.mask_blocked_moves:
+        return policy
+    config = policy.world_config.replace(mask_blocked_moves=True)
+    return replace(policy, name=f"{policy.name}, blocked moves masked", world_config=config)
 
 
 def evaluate_policy(

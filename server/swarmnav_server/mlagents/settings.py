@@ -11,6 +11,7 @@ reset); each accepted key overrides one setting from the next reset on
 - a `WorldConfig` number by its name: ``agent_radius``, ``speed``, ``turn_rate``,
   ``max_trial_steps``, ``safe_distance``, ``arrival_radius``, ``ray_range``,
   ``nav_margin``, ``min_trip_length``; ``mask_a0``: 1 = pure RL, 0 = hybrid;
+  ``mask_blocked_moves``: 1 masks a2 / a5 where they would hit a static obstacle;
 - ``reward_navigation``, ``reward_collision``, ``reward_arrival``, ``reward_step``.
 
 ``ray_count`` and the observation preset are not parameters: they change the
@@ -32,6 +33,7 @@ _CONFIG_FLOATS = (
     "nav_margin", "min_trip_length",
 )  # fmt: skip
 _CONFIG_INTS = ("max_trial_steps",)
+_CONFIG_FLAGS = ("mask_a0", "mask_blocked_moves")  # 0 or 1
 _REWARD_PREFIX = "reward_"
 _ALIASES = {"sensor_range": "ray_range"}
 MAX_SEED = 2**32 - 1
@@ -66,7 +68,7 @@ def parameter_keys() -> tuple[str, ...]:
     """Every key `apply_parameter` accepts."""
     rewards = tuple(_REWARD_PREFIX + f.name for f in dataclasses.fields(RewardConfig))
     return ("agents", "worlds", "seed", "arena_size", *_ALIASES, *_CONFIG_FLOATS, *_CONFIG_INTS,
-            "mask_a0", *rewards)  # fmt: skip
+            *_CONFIG_FLAGS, *rewards)  # fmt: skip
 
 
 def apply_parameter(settings: EnvSettings, key: str, value: float) -> EnvSettings:
@@ -97,9 +99,9 @@ def _apply(settings: EnvSettings, key: str, value: float) -> EnvSettings:
         overrides = {key: float(value)}
     elif key in _CONFIG_INTS:
         overrides = {key: _integer(key, value, 1)}
-    elif key == "mask_a0":
+    elif key in _CONFIG_FLAGS:
         if value not in (0.0, 1.0):
-            raise ParameterError(f"mask_a0: must be 0 or 1, got {value:g}")
+            raise ParameterError(f"{key}: must be 0 or 1, got {value:g}")
         overrides = {key: value == 1.0}
     elif key.startswith(_REWARD_PREFIX) and key[len(_REWARD_PREFIX) :] in {
         f.name for f in dataclasses.fields(RewardConfig)

@@ -84,6 +84,43 @@ def static_contacts_reference(
     return (crossing | (nearest < agent_radius * agent_radius)).any(axis=2)
 
 
+def blocked_moves(
+    positions: np.ndarray, headings: np.ndarray, static: StaticIndex, agent_radius: float, speed: float
+) -> np.ndarray:
+    """(W, N, 2) bool: moving ``speed`` forward (column 0, a2) or backward (column 1, a5)
+    along the heading would sweep the disc into a static edge, so that move would collide.
+
+    Args:
+        positions: (W, N, 2) float64 agent centres.
+        headings: (W, N) float64 headings in radians.
+        static: the worlds' static segments.
+        agent_radius: r.
+        speed: v0.
+    """
+    _check_positions(positions)
+    if headings.shape != positions.shape[:2]:
+        raise ValueError(f"headings: expected shape {positions.shape[:2]}, got {headings.shape}")
+    _check_motion(positions, positions, static)
+    return _blocked_moves(
+        positions, headings, float(agent_radius), float(speed), static.segments, static.worlds,
+        static.origins, static.cell_start, static.cell_segments, static.cell_size,
+    )  # fmt: skip
+
+
+def blocked_moves_reference(
+    positions: np.ndarray, headings: np.ndarray, static: StaticIndex, agent_radius: float, speed: float
+) -> np.ndarray:
+    """`blocked_moves` from `static_contacts_reference`, in plain numpy."""
+    step = speed * np.stack([np.cos(headings), np.sin(headings)], axis=-1)
+    return np.stack(
+        [
+            static_contacts_reference(positions, positions + step, static, agent_radius),
+            static_contacts_reference(positions, positions - step, static, agent_radius),
+        ],
+        axis=-1,
+    )
+
+
 def _orientation(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (
         c[..., 0] - a[..., 0]
@@ -174,6 +211,20 @@ def _static_contacts(
                     contact[w, i] = True
                     break
     return contact
+
+
+@njit(cache=True, nogil=True)
+def _blocked_moves(
+    positions, headings, radius, speed, segments, worlds, origins, cell_start, cell_segments, cell_size
+):
+    step = np.empty_like(positions)
+    step[..., 0] = speed * np.cos(headings)
+    step[..., 1] = speed * np.sin(headings)
+    blocked = np.empty(positions.shape[:2] + (2,), dtype=np.bool_)
+    static = (segments, worlds, origins, cell_start, cell_segments, cell_size)
+    blocked[..., 0] = _static_contacts(positions, positions + step, radius, *static)
+    blocked[..., 1] = _static_contacts(positions, positions - step, radius, *static)
+    return blocked
 
 
 @njit(cache=True, inline="always")

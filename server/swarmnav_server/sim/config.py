@@ -52,6 +52,7 @@ class WorldConfig:
     ray_range: float = 20.0  # sensor reach, measured from the agent's centre
     observation: Literal["default", "paper"] = "default"
     mask_a0: bool = False  # the "pure RL" baseline: a0 is not offered
+    mask_blocked_moves: bool = False  # mask a2 / a5 where they would hit a static obstacle
     nav_margin: float = 0.05  # extra inflation of obstacles for the navmesh, beyond r
     min_trip_length: float = 5.0  # shortest start-to-goal path a sampler accepts
     rewards: RewardConfig = field(default_factory=RewardConfig)
@@ -82,8 +83,9 @@ class WorldConfig:
             and self.safe_distance > 0
         ):
             raise ConfigError(f"safe_distance: must be a finite number > 0, got {self.safe_distance!r}")
-        if not isinstance(self.mask_a0, bool):
-            raise ConfigError(f"mask_a0: must be a boolean, got {self.mask_a0!r}")
+        for name in ("mask_a0", "mask_blocked_moves"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name}: must be a boolean, got {getattr(self, name)!r}")
         if not isinstance(self.rewards, RewardConfig):
             raise ConfigError(f"rewards: must be a RewardConfig, got {self.rewards!r}")
         for term in dataclasses.fields(RewardConfig):

@@ -57,13 +57,14 @@ def evaluate(
 def markdown_table(results: list[EvaluationResult]) -> str:
     """The paper's table: one row per N."""
     lines = [
-        "| N | trials | success rate | collision rate | timeout rate | EDP mean | EDP std |",
-        "|---:|---:|---:|---:|---:|---:|---:|",
+        "| N | trials | success rate | collision rate | timeout rate | EDP mean | EDP std "
+        "| static collision rate |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in results:
         s = r.summary
         lines.append(
             f"| {r.agent_count} | {s.trials} | {s.success_rate:.3f} | {s.collision_rate:.3f} | "
-            f"{s.timeout_rate:.3f} | {s.edp_mean:.3f} | {s.edp_std:.3f} |"
+            f"{s.timeout_rate:.3f} | {s.edp_mean:.3f} | {s.edp_std:.3f} | {s.static_collision_rate:.3f} |"
         )
     return "\n".join(lines)

@@ -58,6 +58,7 @@ class Summary:
     timeout_rate: float
     edp_mean: float
     edp_std: float
+    static_collision_rate: float  # the part of collision_rate that hit a static obstacle
 
     def as_dict(self) -> dict[str, float | int]:
         return dict(self.__dict__)
@@ -74,7 +75,7 @@ def summarize(trials: np.ndarray) -> Summary:
     outcome = trials["outcome"]
     if count == 0:
         nan = float("nan")
-        return Summary(0, nan, nan, nan, nan, nan)
+        return Summary(0, nan, nan, nan, nan, nan, nan)
     arrived = trials[outcome == Outcome.ARRIVED]
     collided = np.isin(outcome, (Outcome.COLLIDED_AGENT, Outcome.COLLIDED_STATIC))
     edp = extra_distance(arrived)
@@ -85,6 +86,7 @@ def summarize(trials: np.ndarray) -> Summary:
         timeout_rate=float((outcome == Outcome.TIMEOUT).sum()) / count,
         edp_mean=float(edp.mean()) if len(edp) else float("nan"),
         edp_std=float(edp.std()) if len(edp) else float("nan"),
+        static_collision_rate=float((outcome == Outcome.COLLIDED_STATIC).sum()) / count,
     )
 
 

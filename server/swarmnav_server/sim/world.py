@@ -13,7 +13,9 @@ One `step` applies every agent's action, then, in this order (paper §3.2, §4.1
 5. rewards: the step penalty, r0 for choosing a0, the arrival or collision term;
 6. every agent whose trial ended is observed once more (its final observation), its
    trial record is written, and it is re-initialised at once with a fresh start, goal
-   and path; then every agent is observed.
+   and path; then every agent is observed;
+7. with ``mask_blocked_moves``, the action mask is recomputed: a2 / a5 are masked for
+   an agent whose move would sweep it into a static edge (`collisions.blocked_moves`).
 
 Agents are indexed flat, ``agent_id = world * N + slot``, and keep their id across
 trials, as ML-Agents agents do.
@@ -28,9 +30,9 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from .collisions import _agent_contacts, _static_contacts
+from .collisions import _agent_contacts, _blocked_moves, _static_contacts
 from .config import WorldConfig
-from .kinematics import ACTION_COUNT, ACTION_NAMES, NAVIGATE, apply_actions
+from .kinematics import ACTION_COUNT, ACTION_NAMES, BACKWARD, FORWARD, NAVIGATE, apply_actions
 from .layout import Layout
 from .metrics import TRIAL_DTYPE, Outcome
 from .navmesh import NavMesh
@@ -211,12 +213,12 @@ def _sense(
 
 
 @nb.njit(cache=True)
-def _check_actions(actions: np.ndarray, deviated: np.ndarray, mask_a0: bool) -> int:
+def _check_actions(actions: np.ndarray, deviated: np.ndarray, action_mask: np.ndarray) -> int:
     """`_step_kernel`'s checks alone: `INVALID_ACTIONS`, `REPLAN` or 0 (compiled)."""
     replan = False
     for a in range(actions.shape[0]):
         act = actions[a]
-        if act < 0 or act >= ACTION_COUNT or (mask_a0 and act == NAVIGATE):
+        if act < 0 or act >= ACTION_COUNT or not action_mask[a, act]:
             return INVALID_ACTIONS
         replan |= deviated[a] and act == NAVIGATE
     return REPLAN if replan else 0
@@ -228,7 +230,7 @@ def _step_kernel(trial_state: tuple, step_state: tuple, restart: tuple, status: 
 
     ``trial_state`` is `World._trial_state()`, ``step_state`` `World._step_state(...)`
     and ``restart`` `World._restart_state()`. First the actions are checked, changing
-    nothing: `INVALID_ACTIONS` when one is out of range (or a0 while masked), `REPLAN`
+    nothing: `INVALID_ACTIONS` when one is out of range or masked, `REPLAN`
     when a deviated agent chose a0 (the caller replans it and calls again). Then
     `_advance` and the step's rewards. When no trial ended, every agent is observed.
     Else `_close_trials`, then, for one world whose slots have fixed region pairs and
@@ -242,10 +244,10 @@ def _step_kernel(trial_state: tuple, step_state: tuple, restart: tuple, status: 
     ) = trial_state  # fmt: skip
     (
         positions, headings, actions, previous, moved, step_rewards, outcomes, static, advance_params,
-        max_steps, mask_a0, agents, basis, sense_params, with_goal, observations, seen, rewards,
+        max_steps, action_mask, agents, basis, sense_params, with_goal, observations, seen, rewards,
         close_buffers,
     ) = step_state  # fmt: skip
-    code = _check_actions(actions, deviated, mask_a0)
+    code = _check_actions(actions, deviated, action_mask)
     if code != 0:
         return code
     ended = _advance(
@@ -487,7 +489,8 @@ class World:
         mask = np.ones((total, ACTION_COUNT), dtype=bool)
         if self.config.mask_a0:
             mask[:, NAVIGATE] = False
-        self._action_mask = _frozen(mask)
+        self._action_mask = _frozen(mask)  # without blocked moves
+        self._mask = self._action_mask  # the last batch's mask: the next actions must fit it
         self._no_terminal = _NoTerminal(
             ids=_frozen(np.zeros(0, dtype=np.int32)),
             obs=_frozen(np.zeros((0, self.spec.observation_size), dtype=np.float32)),
@@ -638,7 +641,7 @@ class World:
                 sensed = self._start_trials(int(w), ended[worlds == w] % self.agent_count, out)
         if not sensed:
             self._sense_into(self._all, obs, seen)
-        return StepBatch(self._ids, obs, rewards, self._action_mask, *terminal, seen)
+        return StepBatch(self._ids, obs, rewards, self._update_mask(), *terminal, seen)
 
     def _step_chunks(self, acts: np.ndarray) -> StepBatch:
         """`step` with the worlds split into chunks stepped in parallel (same results).
@@ -653,7 +656,7 @@ class World:
         seen = np.empty(total, dtype=np.int32)
         rewards = np.empty(total, dtype=np.float32)
         while True:
-            code = _check_actions(acts, self._deviated, self.config.mask_a0)
+            code = _check_actions(acts, self._deviated, self._mask)
             if code == INVALID_ACTIONS:
                 raise self._action_error(acts)
             if code != REPLAN:
@@ -666,7 +669,7 @@ class World:
             agents = slice(a0, a1)
             step_state = (
                 *(x[w0:w1] for x in state[:2]), state[2][agents], state[3][w0:w1],
-                *(x[agents] for x in state[4:7]), self._chunk_static[c], *state[8:11],
+                *(x[agents] for x in state[4:7]), self._chunk_static[c], *state[8:10], state[10][agents],
                 self._all[: a1 - a0], *state[12:15], *(x[agents] for x in state[15:18]),
                 tuple(x[agents] for x in state[18]),
             )  # fmt: skip
@@ -705,7 +708,7 @@ class World:
                     obs[agents], seen[agents],
                 ))  # fmt: skip
         _run_parallel(_sense, calls)
-        return StepBatch(self._ids, obs, rewards, self._action_mask, *terminal, seen)
+        return StepBatch(self._ids, obs, rewards, self._update_mask(), *terminal, seen)
 
     def place(
         self, agent_id: int, position: np.ndarray, goal: np.ndarray, heading: float | None = None
@@ -733,6 +736,7 @@ class World:
             np.array([agent_id]), np.array([0]), start[None], target[None], np.array([heading]),
             waypoints, offsets, lengths,
         )  # fmt: skip
+        self._update_mask()
 
     # ----------------------------------------------------------------- internals
 
@@ -751,8 +755,28 @@ class World:
         bad = np.flatnonzero((acts < 0) | (acts >= ACTION_COUNT))
         if bad.size:
             return ValueError(f"actions[{bad[0]}]: {acts[bad[0]]} is not in [0, {ACTION_COUNT})")
-        bad = int(np.flatnonzero(acts == NAVIGATE)[0])
-        return ValueError(f"actions[{bad}]: action 0 (navigate) is masked in this world")
+        a = int(np.flatnonzero(~self._mask[self._all, acts])[0])
+        act = int(acts[a])
+        if act == NAVIGATE:
+            return ValueError(f"actions[{a}]: action 0 (navigate) is masked in this world")
+        return ValueError(
+            f"actions[{a}]: action {act} ({ACTION_NAMES[act]}) is masked for this agent: "
+            "the move would hit a static obstacle (mask_blocked_moves)"
+        )
+
+    def _update_mask(self) -> np.ndarray:
+        """The action mask for the agents' current poses (a new read-only array when
+        ``mask_blocked_moves`` is on: a2 / a5 are masked where they would hit a static edge)."""
+        if self.config.mask_blocked_moves:
+            cfg = self.config
+            blocked = _blocked_moves(
+                self.positions, self.headings, cfg.agent_radius, cfg.speed, *self._static_arrays
+            ).reshape(-1, 2)
+            mask = self._action_mask.copy()
+            mask[:, FORWARD] &= ~blocked[:, 0]
+            mask[:, BACKWARD] &= ~blocked[:, 1]
+            self._mask = _frozen(mask)
+        return self._mask
 
     def _observe(self, agents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Observations of ``agents`` (int64 ids) and the agents each one's rays hit."""
@@ -771,7 +795,7 @@ class World:
         cfg = self.config
         return (
             self.positions, self.headings, actions, self._previous, self._moved, self._rewards,
-            self._outcomes, self._static_arrays, self._advance_params, cfg.max_trial_steps, cfg.mask_a0,
+            self._outcomes, self._static_arrays, self._advance_params, cfg.max_trial_steps, self._mask,
             self._all, self._ray_basis, self._sense_params, cfg.observation == "default", obs, seen,
             rewards, self._close_buffers,
         )  # fmt: skip
@@ -788,7 +812,7 @@ class World:
         """The batch of a step (or reset) in which no trial ended."""
         e = self._no_terminal
         return StepBatch(
-            self._ids, obs, rewards, self._action_mask, e.ids, e.obs, e.rewards, e.outcomes,
+            self._ids, obs, rewards, self._update_mask(), e.ids, e.obs, e.rewards, e.outcomes,
             e.interrupted, e.trials, seen,
         )  # fmt: skip
 

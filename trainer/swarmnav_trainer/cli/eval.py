@@ -19,7 +19,13 @@ from swarmnav_server.sim.evaluation import EvaluationResult, markdown_table
 from swarmnav_server.sim.policies import POLICY_NAMES
 from swarmnav_server.sim.world import World
 
-from ..policies import LoadedPolicy, builtin_policy, checkpoint_policy, evaluate_policy
+from ..policies import (
+    LoadedPolicy,
+    builtin_policy,
+    checkpoint_policy,
+    evaluate_policy,
+    with_blocked_moves_masked,
+)
 
 
 def agent_counts(text: str) -> list[int]:
@@ -53,6 +59,9 @@ def parser() -> argparse.ArgumentParser:
         "--sample", action="store_const", const=1.0, dest="temperature",
         help="sample the trained distribution (= --temperature 1)",
     )  # fmt: skip
+    p.add_argument("--mask-blocked-moves", action="store_true",
+                   help="mask a2 / a5 where they would hit a static obstacle (the world option "
+                   "mask_blocked_moves), on top of the policy's world config")  # fmt: skip
     p.add_argument(
         "--out", help="folder for results.csv/json and PNGs (trajectories, crowdedness, learning curve)"
     )
@@ -72,8 +81,10 @@ def parser() -> argparse.ArgumentParser:
 
 def load_policy(args: argparse.Namespace) -> LoadedPolicy:
     if args.checkpoint:
-        return checkpoint_policy(args.checkpoint, temperature=args.temperature, seed=args.seed)
-    return builtin_policy(args.policy or "navigate", args.seed)
+        policy = checkpoint_policy(args.checkpoint, temperature=args.temperature, seed=args.seed)
+    else:
+        policy = builtin_policy(args.policy or "navigate", args.seed)
+    return with_blocked_moves_masked(policy) if args.mask_blocked_moves else policy
 
 
 def result_rows(results: list[EvaluationResult]) -> list[dict]:

@@ -10,7 +10,7 @@ from pathlib import Path
 from swarmnav_server.cli.arguments import non_negative_float, positive_int
 
 from ..paper import PAPER, markdown, measure
-from ..policies import LoadedPolicy, builtin_policy, checkpoint_policy
+from ..policies import LoadedPolicy, builtin_policy, checkpoint_policy, with_blocked_moves_masked
 
 
 def parser() -> argparse.ArgumentParser:
@@ -30,6 +30,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--temperature", type=non_negative_float, default=0.0, metavar="T",
                    help="checkpoint actions: 0 = the most probable (default); T > 0 samples "
                    "softmax(logits / T)")
+    p.add_argument("--mask-blocked-moves", action="store_true",
+                   help="mask a2 / a5 where they would hit a static obstacle (the world option "
+                   "mask_blocked_moves), on top of each policy's world config")
     p.add_argument("--json", help="also write every figure to this JSON file")
     return p  # fmt: skip
 
@@ -47,6 +50,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.navigate:
         policies["navigate"] = builtin_policy("navigate")
+    if args.mask_blocked_moves:
+        policies = {
+            f"{name}, blocked moves masked": with_blocked_moves_masked(policy)
+            for name, policy in policies.items()
+        }
     scenarios = args.scenario or list(dict.fromkeys(name for name, _ in PAPER))
     document: dict[str, dict] = {}
     for scenario in scenarios:
