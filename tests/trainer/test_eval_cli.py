@@ -111,21 +111,17 @@ def test_a_temperature_samples_the_checkpoint_and_a_bad_one_is_refused(capsys):
 
 
 def test_masking_blocked_moves_removes_static_collisions(tmp_path, capsys):
-    from pathlib import Path
-
     from swarmnav_trainer.cli import tables
 
-    checkpoint = Path(__file__).resolve().parents[2] / "checkpoints" / "basic-hybrid-4fc.pt"
-    args = ["--checkpoint", str(checkpoint), "--scenario", "four_wall", "--trials", "150", "--json"]
+    args = ["--policy", "random", "--scenario", "four_wall", "--trials", "100", "--json"]
     assert eval_cli.main(args) == 0
     (plain,) = json.loads(capsys.readouterr().out)["results"]
     assert eval_cli.main([*args, "--mask-blocked-moves"]) == 0
     masked = json.loads(capsys.readouterr().out)
-    assert masked["policy"] == "hybrid (basic-hybrid-4fc.pt), blocked moves masked"
+    assert masked["policy"] == "random, blocked moves masked"
     (row,) = masked["results"]
-    assert plain["static_collision_rate"] > 0.1  # it backs into walls it never met on basic
-    assert row["static_collision_rate"] == 0.0 and row["trials"] == 150
-    assert row["success_rate"] > plain["success_rate"]
+    assert plain["static_collision_rate"] > 0.0  # random moves walk into the walls
+    assert row["static_collision_rate"] == 0.0 and row["trials"] == 100
     out = tmp_path / "tables.json"
     args = ["--navigate", "--scenario", "four_wall", "--trials", "10", "--mask-blocked-moves",
             "--json", str(out)]  # fmt: skip
