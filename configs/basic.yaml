@@ -5,11 +5,18 @@
 # 2e-4 decaying to 0. With Table 1's 2,048 (13 steps per agent) the policy learned slower
 # and to a lower success and a higher EDP; with 3e-4 over 10 M, the best checkpoint scored
 # below this run's last one at N = 40, 80 and 120 (README, Results).
+# Turns are 1 radian per step (Unity's physics unit for angular velocity), not the world's
+# default 1 degree: at 1 degree a3 / a4 barely change the heading, so an agent can only
+# wait or back up along its path; at 1 radian it can step aside. Trained the same way, the
+# degree policy scored 0.967 / 0.936 at N = 80 / 120 on basic, this one 0.983 / 0.971
+# (README, Results: 20,000 trials a row).
 env:
   scenario: basic
   agents: 80
   worlds: 1
   sessions: 2
+  world:
+    turn_unit: radians   # the world's default: degrees
 model:
   hidden_units: 256
   layers: 4

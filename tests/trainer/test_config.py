@@ -19,16 +19,17 @@ def test_the_paper_config_file_is_table_1():
     assert (config.ppo.learning_rate, config.ppo.batch_size, config.ppo.buffer_size) == (3e-4, 2048, 2048)
 
 
-def test_the_default_run_departs_from_table_1_in_its_rollouts_and_schedule_only():
+def test_the_default_run_departs_from_table_1_in_its_rollouts_schedule_and_turn_unit_only():
     basic, table1 = load_config(ROOT / "configs" / "basic.yaml").to_dict(), TrainConfig().to_dict()
     changed = {(section, key) for section in table1 for key in table1[section]
                if basic[section][key] != table1[section][key]}  # fmt: skip
     rollout = {("ppo", "buffer_size"), ("ppo", "batch_size"), ("ppo", "epochs")}
     schedule = {("ppo", "learning_rate"), ("run", "total_steps")}
-    assert changed == rollout | schedule
+    assert changed == rollout | schedule | {("env", "world")}
     ppo = basic["ppo"]
     assert (ppo["buffer_size"], ppo["batch_size"], ppo["epochs"]) == (16384, 4096, 4)
     assert (ppo["learning_rate"], basic["run"]["total_steps"]) == (2e-4, 14_000_000)
+    assert basic["env"]["world"] == {"turn_unit": "radians"}
 
 
 def test_the_committed_checkpoint_was_trained_with_the_default_run():
