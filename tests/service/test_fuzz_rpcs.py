@@ -386,16 +386,16 @@ HOSTILE = [math.nan, math.inf, -math.inf, -1.0, 0.0, 5e-324, 1e-12, 1e6, 1e300, 
 def check_session(stub, reset: pb.ResetResponse, actions: list[int]) -> None:
     """Step an accepted session: every number that comes back is finite; then close it."""
     batch = reset.batch
-    count = len(from_tensor(batch.decision_steps.agent_ids))
     for index, action in enumerate([*actions, None]):
         for tensor in (batch.decision_steps.observations, batch.decision_steps.rewards,
                        batch.terminal_steps.observations, batch.terminal_steps.rewards):  # fmt: skip
             values = from_tensor(tensor) if tensor.dtype else np.zeros(0)
             assert np.isfinite(values).all(), (index, values)
         if action is not None:
-            batch = stub.Step(
-                step_request(reset.session_id, np.full(count, action)), timeout=DEADLINE_S
-            ).batch
+            # stay (never masked) where the mask refuses ``action`` (a0 masked, a blocked move)
+            mask = from_tensor(batch.decision_steps.action_mask)
+            chosen = np.where(mask[:, action], action, 1)
+            batch = stub.Step(step_request(reset.session_id, chosen), timeout=DEADLINE_S).batch
             assert batch.step_index == index + 1
     stub.Close(pb.CloseRequest(session_id=reset.session_id), timeout=DEADLINE_S)
 
