@@ -214,3 +214,22 @@ test('close: ends the session on the server and is idempotent', TEST_TIMEOUT, as
   await assert.rejects(other.call('Close', { sessionId }), { codeName: 'NOT_FOUND' });
   await connect().close(); // a client that never reset
 });
+
+test('maskBlockedMoves: the action mask changes per agent and step, and the server refuses a masked move', TEST_TIMEOUT, async () => {
+  const client = connect();
+  let batch = await client.reset({ agentCount: 6, arenaSize: 40, seed: 11, config: { maskBlockedMoves: true } });
+  const backwardAllowed = () => [...Array(6).keys()].map((i) => batch.decisionSteps.actionMask[i * 6 + 5] === 1);
+  for (let step = 0; step < 60 && backwardAllowed().every(Boolean); step++) {
+    batch = await client.step(new Int32Array(6).fill(5)); // back away until a border blocks someone
+  }
+  const blocked = backwardAllowed().indexOf(false);
+  assert.ok(blocked >= 0);
+  const actions = new Int32Array(6).fill(1);
+  actions[blocked] = 5;
+  await assert.rejects(client.step(actions), (error) => {
+    assert.equal(error.codeName, 'INVALID_ARGUMENT');
+    assert.match(error.details, new RegExp(`actions\\.actions\\[${blocked}\\].*masked`));
+    return true;
+  });
+  assert.equal((await client.step(new Int32Array(6).fill(1))).decisionSteps.agentIds.length, 6);
+});
