@@ -9,7 +9,7 @@
 # default 1 degree: at 1 degree a3 / a4 barely change the heading, so an agent can only
 # wait or back up along its path; at 1 radian it can step aside. Trained the same way, the
 # degree policy scored 0.967 / 0.936 at N = 80 / 120 on basic, this one 0.983 / 0.971
-# (README, Results: 20,000 trials a row).
+# (README, Results: 20,000 trials a row; run seed 0, while seed 1 ended at 0.951 / 0.912).
 env:
   scenario: basic
   agents: 80
