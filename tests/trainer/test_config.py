@@ -32,12 +32,23 @@ def test_the_default_run_departs_from_table_1_in_its_rollouts_schedule_and_turn_
     assert basic["env"]["world"] == {"turn_unit": "radians"}
 
 
-def test_the_committed_checkpoint_was_trained_with_the_default_run():
+@pytest.mark.parametrize(("checkpoint", "config"), [
+    ("basic-hybrid-4fc.pt", "basic.yaml"), ("basic-pure-rl-4fc.pt", "pure_rl.yaml"),
+])  # fmt: skip
+def test_each_committed_checkpoint_was_trained_with_its_config(checkpoint, config):
     from swarmnav_trainer.checkpoint import read_checkpoint
 
-    payload = read_checkpoint(ROOT / "checkpoints" / "basic-hybrid-4fc.pt")
+    payload = read_checkpoint(ROOT / "checkpoints" / checkpoint)
     trained = TrainConfig.from_dict(payload["config"]).to_dict()
-    assert trained == load_config(ROOT / "configs" / "basic.yaml").to_dict()
+    assert trained == load_config(ROOT / "configs" / config).to_dict()
+
+
+def test_pure_rl_is_the_default_run_with_a0_masked():
+    basic, pure = (load_config(ROOT / "configs" / name).to_dict() for name in ("basic.yaml", "pure_rl.yaml"))
+    changed = {(section, key) for section in basic for key in basic[section]
+               if basic[section][key] != pure[section][key]}  # fmt: skip
+    assert changed == {("run", "method"), ("run", "total_steps")}
+    assert (pure["run"]["method"], pure["run"]["total_steps"]) == ("pure_rl", 8_000_000)
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("*.yaml")), ids=lambda p: p.name)
