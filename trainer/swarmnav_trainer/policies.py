@@ -31,13 +31,16 @@ class LoadedPolicy:
     progress: list[dict]  # learning curve rows of a checkpoint (empty for built-ins)
 
 
+BLOCKED_MOVES_MASKED = "blocked moves masked"  # the suffix naming such a policy
+
+
 def with_blocked_moves_masked(policy: LoadedPolicy) -> LoadedPolicy:
     """``policy`` in its world config with ``mask_blocked_moves`` on: a2 / a5 are masked
     where they would hit a static obstacle (a no-op when it was trained that way)."""
     if policy.world_config.mask_blocked_moves:
         return policy
     config = policy.world_config.replace(mask_blocked_moves=True)
-    return replace(policy, name=f"{policy.name}, blocked moves masked", world_config=config)
+    return replace(policy, name=f"{policy.name}, {BLOCKED_MOVES_MASKED}", world_config=config)
 
 
 def evaluate_policy(

@@ -10,7 +10,13 @@ from pathlib import Path
 from swarmnav_server.cli.arguments import non_negative_float, positive_int
 
 from ..paper import PAPER, markdown, measure
-from ..policies import LoadedPolicy, builtin_policy, checkpoint_policy, with_blocked_moves_masked
+from ..policies import (
+    BLOCKED_MOVES_MASKED,
+    LoadedPolicy,
+    builtin_policy,
+    checkpoint_policy,
+    with_blocked_moves_masked,
+)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -52,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
         policies["navigate"] = builtin_policy("navigate")
     if args.mask_blocked_moves:
         policies = {
-            f"{name}, blocked moves masked": with_blocked_moves_masked(policy)
+            f"{name}, {BLOCKED_MOVES_MASKED}": with_blocked_moves_masked(policy)
             for name, policy in policies.items()
         }
     scenarios = args.scenario or list(dict.fromkeys(name for name, _ in PAPER))
