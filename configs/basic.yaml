@@ -36,3 +36,8 @@ run:
   method: hybrid
   total_steps: 14000000   # Table 1: 5 M
   checkpoint_every: 50
+validation:   # not in the paper: best.pt is the checkpoint that does best greedily on held-out maps
+  every: 50   # updates, as run.checkpoint_every
+  scenarios: {basic: 80, group_swap: 30, pillars: 80}   # N of each
+  trials: 2000
+  max_steps: 5000

@@ -41,6 +41,8 @@ def test_builtin_scenarios_load_with_the_paper_values() -> None:
         "circle_transport",
         "cross_road",
         "four_wall",
+        "group_swap",  # held out for validation during training, in no paper table
+        "pillars",  # likewise
         "random_obstacle",
     ]
     counts = {name: s.agent_count for name, s in found.items()}
@@ -49,6 +51,8 @@ def test_builtin_scenarios_load_with_the_paper_values() -> None:
         "circle_transport": 20,
         "cross_road": 80,
         "four_wall": 30,
+        "group_swap": 30,
+        "pillars": 80,
         "random_obstacle": 80,
     }
     assert all(s.arena_size == 200.0 for s in found.values())

@@ -19,17 +19,28 @@ def test_the_paper_config_file_is_table_1():
     assert (config.ppo.learning_rate, config.ppo.batch_size, config.ppo.buffer_size) == (3e-4, 2048, 2048)
 
 
-def test_the_default_run_departs_from_table_1_in_its_rollouts_schedule_and_turn_unit_only():
+def test_the_default_run_departs_from_table_1_in_its_rollouts_schedule_turn_unit_and_validation_only():
     basic, table1 = load_config(ROOT / "configs" / "basic.yaml").to_dict(), TrainConfig().to_dict()
     changed = {(section, key) for section in table1 for key in table1[section]
                if basic[section][key] != table1[section][key]}  # fmt: skip
     rollout = {("ppo", "buffer_size"), ("ppo", "batch_size"), ("ppo", "epochs")}
     schedule = {("ppo", "learning_rate"), ("run", "total_steps")}
-    assert changed == rollout | schedule | {("env", "world")}
+    validation = {("validation", k) for k in ("every", "scenarios")}
+    assert changed == rollout | schedule | {("env", "world")} | validation
     ppo = basic["ppo"]
     assert (ppo["buffer_size"], ppo["batch_size"], ppo["epochs"]) == (16384, 4096, 4)
     assert (ppo["learning_rate"], basic["run"]["total_steps"]) == (2e-4, 14_000_000)
     assert basic["env"]["world"] == {"turn_unit": "radians"}
+    assert basic["validation"]["every"] == basic["run"]["checkpoint_every"]
+
+
+def test_the_default_run_validates_on_no_test_scenario_but_its_training_one():
+    basic = load_config(ROOT / "configs" / "basic.yaml")
+    from swarmnav_trainer.paper import PAPER
+
+    tested = {scenario for scenario, _ in PAPER}
+    assert set(basic.validation.scenarios) & tested == {basic.env.scenario}
+    assert basic.validation.scenarios[basic.env.scenario] == basic.env.agents
 
 
 @pytest.mark.parametrize(("checkpoint", "config"), [
@@ -47,7 +58,10 @@ def test_pure_rl_is_the_default_run_with_a0_masked():
     basic, pure = (load_config(ROOT / "configs" / name).to_dict() for name in ("basic.yaml", "pure_rl.yaml"))
     changed = {(section, key) for section in basic for key in basic[section]
                if basic[section][key] != pure[section][key]}  # fmt: skip
-    assert changed == {("run", "method"), ("run", "total_steps")}
+    # the committed pure-RL checkpoint was trained before validation existed: its best.pt
+    # was not used (the last checkpoint is committed), so it runs without one
+    assert changed == {("run", "method"), ("run", "total_steps"),
+                       ("validation", "every"), ("validation", "scenarios")}  # fmt: skip
     assert (pure["run"]["method"], pure["run"]["total_steps"]) == ("pure_rl", 8_000_000)
 
 
@@ -75,6 +89,12 @@ def test_command_line_overrides_apply_on_top_of_the_file():
         ({"run": {"method": "pure"}}, "run.method: must be one of"),
         ({"ppo": {"batch_size": 4096}}, "ppo.batch_size: must be <= ppo.buffer_size"),
         ({"env": {"agents": 2.5}}, "env.agents: expected an integer"),
+        ({"validation": {"every": -1}}, "validation.every: must be >= 0"),
+        ({"validation": {"every": 5, "scenarios": {}}}, "validation.scenarios: at least one scenario"),
+        ({"validation": {"scenarios": {"basic": 0}}}, "validation.scenarios.basic: N must be an integer"),
+        ({"validation": {"scenarios": {"basic": True}}}, "validation.scenarios.basic: N must be an integer"),
+        ({"validation": {"scenarios": ["basic"]}}, "validation.scenarios: expected a mapping"),
+        ({"validation": {"trials": 0}}, "validation.trials: must be >= 1"),
     ],
 )
 def test_bad_values_name_the_key(values, message):

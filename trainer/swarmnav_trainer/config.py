@@ -1,6 +1,6 @@
 """Typed training config: YAML sections, command-line overrides, unknown keys rejected.
 
-A config has four sections (``env``, ``model``, ``ppo``, ``run``); every field can be set
+A config has five sections (``env``, ``model``, ``ppo``, ``run``, ``validation``); every field can be set
 in YAML (``ppo: {learning_rate: 1e-4}``) and on the command line
 (``--ppo.learning_rate 1e-4``). Defaults are the paper's Table 1.
 """
@@ -81,11 +81,32 @@ class RunConfig:
 
 
 @dataclass
+class ValidationConfig:
+    """Greedy in-process evaluation during training, which picks ``best.pt`` (not in the paper).
+
+    Every ``every`` updates (and after the last) the current policy runs greedily on each
+    scenario of ``scenarios`` (name or YAML file → N) until ``trials`` trials have ended
+    or ``max_steps`` steps have passed; trials still running then count as failures. The
+    score is the mean success rate over the scenarios; ``best.pt`` is the checkpoint with
+    the highest score. ``every`` = 0: no validation, and ``best.pt`` is the checkpoint with
+    the highest (sampled) training success rate over the last 50 updates.
+    """
+
+    every: int = 0  # updates between validations; 0 = off
+    scenarios: dict[str, int] = field(default_factory=lambda: {"basic": 80})
+    trials: int = 2000  # per scenario
+    max_steps: int = 5000  # per scenario
+    worlds: int = 4  # worlds stepped side by side
+    seed: int = 1_000_000  # the validation worlds' seed: the same at every validation
+
+
+@dataclass
 class TrainConfig:
     env: EnvConfig = field(default_factory=EnvConfig)
     model: ModelConfig = field(default_factory=ModelConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
     run: RunConfig = field(default_factory=RunConfig)
+    validation: ValidationConfig = field(default_factory=ValidationConfig)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -193,6 +214,9 @@ def validate(config: TrainConfig) -> None:
         "ppo.epochs": config.ppo.epochs,
         "run.total_steps": config.run.total_steps,
         "run.checkpoint_every": config.run.checkpoint_every,
+        "validation.trials": config.validation.trials,
+        "validation.max_steps": config.validation.max_steps,
+        "validation.worlds": config.validation.worlds,
     }
     for name, value in positive_ints.items():
         if value < 1:
@@ -222,6 +246,22 @@ def validate(config: TrainConfig) -> None:
         raise ConfigError(f"ppo.batch_size: must be <= ppo.buffer_size ({buffer}), got {batch}")
     if config.run.seed < 0 or config.run.torch_threads < 0:
         raise ConfigError("run.seed and run.torch_threads: must be >= 0")
+    validate_validation(config.validation)
+
+
+def validate_validation(validation: ValidationConfig) -> None:
+    if validation.every < 0:
+        raise ConfigError(f"validation.every: must be >= 0, got {validation.every!r}")
+    if validation.seed < 0:
+        raise ConfigError(f"validation.seed: must be >= 0, got {validation.seed!r}")
+    if validation.every and not validation.scenarios:
+        raise ConfigError("validation.scenarios: at least one scenario is needed when validation.every > 0")
+    for name, agents in validation.scenarios.items():
+        if not isinstance(name, str) or not name:
+            raise ConfigError(f"validation.scenarios: keys are scenario names or files, got {_show(name)}")
+        if isinstance(agents, bool) or not isinstance(agents, int) or not 1 <= agents <= 10_000:
+            got = _show(agents)
+            raise ConfigError(f"validation.scenarios.{name}: N must be an integer in 1..10000, got {got}")
 
 
 def load_config(

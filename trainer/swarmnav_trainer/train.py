@@ -25,6 +25,7 @@ import grpc
 import numpy as np
 import torch
 from swarmnav import Client, SwarmnavError, UnavailableError
+from swarmnav_server.sim.config import WorldConfig
 
 from .addresses import expand_addresses
 from .advantages import gae
@@ -35,11 +36,12 @@ from .model import ActorCritic
 from .ppo import ppo_update
 from .reporting import Reporter, trial_metrics
 from .rollout import Collector, CollectStats, Rollout, StepError
+from .validation import SCORE, Validator
 
 CHECKPOINT_NAME = "checkpoint.pt"
 CONFIG_NAME = "config.yaml"
-BEST_NAME = "best.pt"  # the checkpoint whose recent success rate was highest
-BEST_MIN_TRIALS = 200  # trials in the 50-update window before a best is kept
+BEST_NAME = "best.pt"  # the checkpoint with the best validation score (or recent training success)
+BEST_MIN_TRIALS = 200  # trials in the 50-update window before a best is kept (without validation)
 #: Step or reset failures after which a session is reopened: the server is down or
 #: restarting, it does not know the session (restarted), or the step stream broke.
 _CODE = grpc.StatusCode
@@ -163,8 +165,10 @@ class TrainingLoop:
         run_dir: Path,
         payload: dict | None,
         progress: bool | Literal["lines"],
+        validator: Validator | None = None,
     ) -> None:
         self.config, self.clients, self.run_dir = config, clients, run_dir
+        self.validator = validator
         reset_sessions(clients, config, 0)
         spec = clients[0].behavior_spec
         stack = config.model.frame_stack
@@ -180,6 +184,7 @@ class TrainingLoop:
         self.recent_returns: deque[np.ndarray] = deque(maxlen=50)
         history = payload.get("progress", []) if payload is not None else []
         self.best_success_rate = payload.get("best_success_rate", -1.0) if payload is not None else -1.0
+        self.best_score = payload.get("best_validation_score", -1.0) if payload is not None else -1.0
         self.reporter = Reporter(run_dir, config.run.total_steps, self.state.agent_steps, progress, history)
         self.faults = 0  # rollouts dropped because a session was lost
         self.should_stop: Callable[[], bool] = lambda: False
@@ -193,8 +198,6 @@ class TrainingLoop:
         try:
             while self.state.agent_steps < run.total_steps:
                 agent_steps, figures = self.update()
-                self.reporter.log(self.state.update, agent_steps, figures)
-                self.keep_best(figures)
                 updates += 1
                 minutes = (time.perf_counter() - started) / 60
                 last = (
@@ -203,6 +206,9 @@ class TrainingLoop:
                     or (max_updates is not None and updates >= max_updates)
                     or should_stop()
                 )
+                figures.update(self.validate(last))
+                self.reporter.log(self.state.update, agent_steps, figures)
+                self.keep_best(figures)
                 if last or self.state.update % run.checkpoint_every == 0:
                     self.checkpoint(reset=not last)
                 if last:
@@ -308,8 +314,24 @@ class TrainingLoop:
             raise _StopRequested
         time.sleep(min(delay, left))
 
+    def validate(self, last: bool) -> dict[str, float]:
+        """The validation figures of this update: measured every ``validation.every``
+        updates and after the last one, NaN otherwise (so every row has the columns)."""
+        if self.validator is None:
+            return {}
+        if last or self.state.update % self.config.validation.every == 0:
+            return self.validator(self.state.model)
+        return dict.fromkeys(self.validator.figure_names(), math.nan)
+
     def keep_best(self, figures: dict[str, float]) -> None:
-        """Save ``best.pt`` when the success rate over the last 50 updates is the highest yet."""
+        """Save ``best.pt`` when the validation score is the highest yet; without
+        validation, when the success rate over the last 50 updates is."""
+        if self.validator is not None:
+            score = figures[SCORE]
+            if score > self.best_score:  # False for NaN: not validated this update
+                self.best_score = score
+                save_checkpoint(self.run_dir / BEST_NAME, self.state, self.config, self._extra())
+            return
         success = figures["charts/success_rate"]
         window_full = len(self.recent_trials) == self.recent_trials.maxlen
         if window_full and figures["charts/trials"] >= BEST_MIN_TRIALS and success > self.best_success_rate:
@@ -317,7 +339,11 @@ class TrainingLoop:
             save_checkpoint(self.run_dir / BEST_NAME, self.state, self.config, self._extra())
 
     def _extra(self) -> dict:
-        return {"progress": self.reporter.history, "best_success_rate": self.best_success_rate}
+        return {
+            "progress": self.reporter.history,
+            "best_success_rate": self.best_success_rate,
+            "best_validation_score": self.best_score,
+        }
 
     def save(self) -> None:
         save_checkpoint(self.run_dir / CHECKPOINT_NAME, self.state, self.config, self._extra())
@@ -327,6 +353,13 @@ class TrainingLoop:
         self.save()
         if reset:
             self.reset_all(faults=0)
+
+
+def make_validator(config: TrainConfig) -> Validator | None:
+    """The run's `Validator`, in the world config it trains in; None when validation is off."""
+    if not config.validation.every:
+        return None
+    return Validator(config, WorldConfig.from_dict(world_overrides(config)))
 
 
 def train(
@@ -348,6 +381,7 @@ def train(
     ``client_settings``: token and TLS arguments of the remote servers' `Client`s (see
     `open_sessions`).
     """
+    validator = make_validator(config)  # first: a bad validation scenario changes nothing
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     for name in (CHECKPOINT_NAME, BEST_NAME):
@@ -358,7 +392,7 @@ def train(
         torch.set_num_threads(config.run.torch_threads)
     started = time.perf_counter()
     with open_sessions(config, addresses, client_settings) as clients:
-        loop = TrainingLoop(config, clients, run_dir, payload, progress)
+        loop = TrainingLoop(config, clients, run_dir, payload, progress, validator)
         loop.run(max_updates, should_stop)
     state = loop.state
     return TrainResult(

@@ -158,6 +158,9 @@ def run(args: argparse.Namespace, stop: _StopOnSignal) -> int:
             should_stop=stop.requested,
             client_settings=settings,
         )
+    except ConfigError as error:  # a validation scenario that does not load
+        print(f"swarmnav-train: {error}", file=sys.stderr)
+        return 2
     except (SwarmnavError, ValueError) as error:  # a server refused a request, or a bad checkpoint
         print(f"swarmnav-train: {error}", file=sys.stderr)
         return 1

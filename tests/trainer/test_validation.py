@@ -1,0 +1,95 @@
+"""Validation during training: greedy in-process scores, best.pt picked by them."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+from swarmnav_server.cli.scenarios import resolve_scenario
+from swarmnav_server.sim.config import WorldConfig
+from swarmnav_server.sim.evaluation import evaluate
+from swarmnav_server.sim.metrics import Outcome
+from swarmnav_server.sim.observation import observation_size
+from swarmnav_trainer.checkpoint import load_model, read_checkpoint
+from swarmnav_trainer.cli import train as train_cli
+from swarmnav_trainer.config import ConfigError, TrainConfig
+from swarmnav_trainer.model import ActorCritic
+from swarmnav_trainer.policies import CheckpointPolicy
+from swarmnav_trainer.reporting import PROGRESS_NAME, read_progress
+from swarmnav_trainer.train import BEST_NAME, CHECKPOINT_NAME, make_validator, train
+from swarmnav_trainer.validation import SCORE, Validator
+from trainer_configs import tiny_config
+
+
+def validated(every: int = 3, **validation) -> TrainConfig:
+    values = tiny_config().to_dict()
+    values["validation"] = {
+        "every": every, "scenarios": {"basic": 4, "group_swap": 6}, "trials": 12, "max_steps": 300,
+        **validation,
+    }  # fmt: skip
+    return TrainConfig.from_dict(values)
+
+
+def untrained_model(config: TrainConfig) -> ActorCritic:
+    torch.manual_seed(0)
+    size = observation_size(WorldConfig()) * config.model.frame_stack
+    return ActorCritic(size, 6, config.model)
+
+
+def test_scores_are_the_greedy_protocol_with_unfinished_trials_counted_as_failures():
+    config = validated(scenarios={"group_swap": 6}, trials=40, max_steps=60)
+    model = untrained_model(config)
+    figures = Validator(config, WorldConfig())(model)
+    v = config.validation
+    policy = CheckpointPolicy(model, config.model.frame_stack, 0.0, v.seed)
+    result = evaluate(
+        policy, resolve_scenario("group_swap"), 6, v.trials, WorldConfig(), v.worlds, v.seed, v.max_steps,
+        policy.trials_ended,
+    )  # fmt: skip
+    outcomes = result.trials["outcome"]
+    assert 0 < len(outcomes) < v.trials  # 60 steps end few trials: the rest count as failures
+    assert figures["validation/group_swap/success_rate"] == np.sum(outcomes == Outcome.ARRIVED) / v.trials
+    assert figures["validation/group_swap/unfinished_rate"] == (v.trials - len(outcomes)) / v.trials
+    assert figures[SCORE] == figures["validation/group_swap/success_rate"]
+    assert set(figures) == set(Validator(config, WorldConfig()).figure_names())
+
+
+def test_best_pt_is_the_checkpoint_with_the_highest_validation_score(server_address, tmp_path):
+    result = train(validated(every=3), tmp_path, [server_address], progress=False, max_updates=7)
+    rows = read_progress(tmp_path / PROGRESS_NAME)
+    assert result.updates == len(rows) == 7
+    validated_rows = [r["update"] for r in rows if not math.isnan(r[SCORE])]
+    assert validated_rows == [3, 6, 7]  # every 3 updates, and the last
+    swap = [r["validation/group_swap/success_rate"] for r in rows if r["update"] in (3, 6, 7)]
+    assert not any(math.isnan(x) for x in swap)
+    best = read_checkpoint(tmp_path / BEST_NAME)
+    scores = {int(r["update"]): r[SCORE] for r in rows if not math.isnan(r[SCORE])}
+    first_best = min(u for u, s in scores.items() if s == max(scores.values()))
+    assert best["update"] == first_best and best["best_validation_score"] == max(scores.values())
+    # the saved model scores what the run logged for it
+    model, config = load_model(best)
+    assert make_validator(config)(model)[SCORE] == pytest.approx(scores[first_best])
+
+
+def test_resume_keeps_the_best_score(server_address, tmp_path):
+    config = validated(every=2)
+    train(config, tmp_path, [server_address], progress=False, max_updates=2)
+    before = read_checkpoint(tmp_path / CHECKPOINT_NAME)["best_validation_score"]
+    train(config, tmp_path, [server_address], resume=True, progress=False, max_updates=2)
+    after = read_checkpoint(tmp_path / CHECKPOINT_NAME)
+    best = read_checkpoint(tmp_path / BEST_NAME)
+    assert after["best_validation_score"] >= before
+    assert best["best_validation_score"] == after["best_validation_score"]
+
+
+def test_an_unknown_validation_scenario_is_refused_before_anything_is_written(tmp_path, capsys):
+    with pytest.raises(ConfigError, match="validation.scenarios.nowhere"):
+        train(validated(scenarios={"nowhere": 4}), tmp_path / "run", progress=False)
+    assert not (tmp_path / "run").exists()
+    args = ["--run-dir", str(tmp_path / "cli"), "--validation.every", "5"]
+    args += ["--validation.scenarios", "{nowhere: 4}"]
+    assert train_cli.main(args) == 2
+    assert "validation.scenarios.nowhere" in capsys.readouterr().err
+    assert not (tmp_path / "cli").exists()

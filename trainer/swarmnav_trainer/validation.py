@@ -1,0 +1,82 @@
+"""Validation during training: the current policy, greedy, in-process, on held-out worlds.
+
+Training success is measured with sampled actions on the training scenario, so it
+says little about how a checkpoint acts greedily elsewhere (a policy that waits when
+crowded does well on basic and deadlocks wherever agents start packed). The validator
+scores each checkpoint the way the tables will, and the trainer keeps the best one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from swarmnav_server.cli.scenarios import resolve_scenario
+from swarmnav_server.sim.config import WorldConfig
+from swarmnav_server.sim.evaluation import evaluate
+from swarmnav_server.sim.metrics import Outcome
+from swarmnav_server.sim.scenario import Scenario
+
+from .config import ConfigError, TrainConfig
+from .model import ActorCritic
+from .policies import CheckpointPolicy
+
+SCORE = "validation/score"
+TARGET_FIGURES = ("success_rate", "collision_rate", "unfinished_rate")  # per scenario
+
+
+@dataclass(frozen=True)
+class ValidationTarget:
+    """One scenario the policy is validated on, with its N."""
+
+    label: str  # the key in validation.scenarios
+    scenario: Scenario
+    agents: int
+
+
+class Validator:
+    """Runs `ValidationConfig`'s protocol on a model and returns its figures.
+
+    Figures, per scenario label S: ``validation/S/success_rate``, ``collision_rate`` and
+    ``unfinished_rate`` (trials still running after ``max_steps``), all over the
+    ``trials`` asked for; and ``validation/score``, the mean success rate.
+    """
+
+    def __init__(self, config: TrainConfig, world_config: WorldConfig) -> None:
+        self.settings = config.validation
+        self.frame_stack = config.model.frame_stack
+        self.world_config = world_config
+        self.targets: list[ValidationTarget] = []
+        for label, agents in self.settings.scenarios.items():
+            try:
+                scenario = resolve_scenario(label)
+            except (ValueError, OSError) as error:
+                raise ConfigError(f"validation.scenarios.{label}: {error}") from None
+            self.targets.append(ValidationTarget(label, scenario, agents))
+
+    def figure_names(self) -> list[str]:
+        names = [SCORE]
+        for target in self.targets:
+            names += [f"validation/{target.label}/{k}" for k in TARGET_FIGURES]
+        return names
+
+    def __call__(self, model: ActorCritic) -> dict[str, float]:
+        s = self.settings
+        figures: dict[str, float] = {}
+        successes = []
+        for target in self.targets:
+            policy = CheckpointPolicy(model, self.frame_stack, temperature=0.0, seed=s.seed)
+            result = evaluate(
+                policy, target.scenario, target.agents, s.trials, self.world_config,
+                s.worlds, s.seed, s.max_steps, policy.trials_ended,
+            )  # fmt: skip
+            outcomes = result.trials["outcome"]
+            success = float(np.sum(outcomes == Outcome.ARRIVED)) / s.trials
+            collided = np.isin(outcomes, (Outcome.COLLIDED_AGENT, Outcome.COLLIDED_STATIC))
+            prefix = f"validation/{target.label}"
+            figures[f"{prefix}/success_rate"] = success
+            figures[f"{prefix}/collision_rate"] = float(np.sum(collided)) / s.trials
+            figures[f"{prefix}/unfinished_rate"] = (s.trials - len(outcomes)) / s.trials
+            successes.append(success)
+        figures[SCORE] = float(np.mean(successes))
+        return figures
