@@ -51,7 +51,12 @@ def test_each_committed_checkpoint_was_trained_with_its_config(checkpoint, confi
 
     payload = read_checkpoint(ROOT / "checkpoints" / checkpoint)
     trained = TrainConfig.from_dict(payload["config"]).to_dict()
-    assert trained == load_config(ROOT / "configs" / config).to_dict()
+    expected = load_config(ROOT / "configs" / config).to_dict()
+    # both were trained before validation existed; validation scores checkpoints and picks
+    # best.pt but changes no weight, and each committed file is its run's last checkpoint
+    assert trained.pop("validation")["every"] == 0
+    expected.pop("validation")
+    assert trained == expected
 
 
 def test_pure_rl_is_the_default_run_with_a0_masked():

@@ -73,6 +73,15 @@ def test_best_pt_is_the_checkpoint_with_the_highest_validation_score(server_addr
     assert make_validator(config)(model)[SCORE] == pytest.approx(scores[first_best])
 
 
+def test_validation_changes_no_weight(server_address, tmp_path):
+    plain = tiny_config()
+    train(plain, tmp_path / "plain", [server_address], progress=False, max_updates=4)
+    train(validated(every=2), tmp_path / "validated", [server_address], progress=False, max_updates=4)
+    weights = [read_checkpoint(tmp_path / run / CHECKPOINT_NAME)["model"] for run in ("plain", "validated")]
+    assert weights[0].keys() == weights[1].keys()
+    assert all(torch.equal(weights[0][name], weights[1][name]) for name in weights[0])
+
+
 def test_resume_keeps_the_best_score(server_address, tmp_path):
     config = validated(every=2)
     train(config, tmp_path, [server_address], progress=False, max_updates=2)
