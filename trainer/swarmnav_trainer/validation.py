@@ -9,17 +9,17 @@ scores each checkpoint the way the tables will, and the trainer keeps the best o
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from swarmnav_server.cli.scenarios import resolve_scenario
 from swarmnav_server.sim.config import WorldConfig
-from swarmnav_server.sim.evaluation import evaluate
 from swarmnav_server.sim.metrics import Outcome
 from swarmnav_server.sim.scenario import Scenario
 
 from .config import ConfigError, TrainConfig
 from .model import ActorCritic
-from .policies import CheckpointPolicy
+from .policies import CheckpointPolicy, LoadedPolicy, evaluate_policy
 
 SCORE = "validation/score"
 TARGET_FIGURES = ("success_rate", "collision_rate", "unfinished_rate")  # per scenario
@@ -64,12 +64,12 @@ class Validator:
         s = self.settings
         figures: dict[str, float] = {}
         successes = []
+        start = partial(CheckpointPolicy, model, self.frame_stack, temperature=0.0, seed=s.seed)
+        greedy = LoadedPolicy("validation", start, self.world_config, progress=[])
         for target in self.targets:
-            policy = CheckpointPolicy(model, self.frame_stack, temperature=0.0, seed=s.seed)
-            result = evaluate(
-                policy, target.scenario, target.agents, s.trials, self.world_config,
-                s.worlds, s.seed, s.max_steps, policy.trials_ended,
-            )  # fmt: skip
+            result = evaluate_policy(
+                greedy, target.scenario, target.agents, s.trials, s.worlds, s.seed, s.max_steps
+            )
             outcomes = result.trials["outcome"]
             success = float(np.sum(outcomes == Outcome.ARRIVED)) / s.trials
             collided = np.isin(outcomes, (Outcome.COLLIDED_AGENT, Outcome.COLLIDED_STATIC))
