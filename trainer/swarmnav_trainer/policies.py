@@ -107,7 +107,7 @@ def checkpoint_policy(path: str | Path, temperature: float = 0.0, seed: int = 0)
     probable action; T > 0 samples softmax(logits / T) (1 = the trained distribution)."""
     check_temperature(temperature)
     from .checkpoint import load_model, read_checkpoint
-    from .train import world_overrides
+    from .train import trained_world_config
 
     payload = read_checkpoint(path)
     model, config = load_model(payload)
@@ -117,6 +117,6 @@ def checkpoint_policy(path: str | Path, temperature: float = 0.0, seed: int = 0)
     return LoadedPolicy(
         name,
         lambda: CheckpointPolicy(model, config.model.frame_stack, temperature, seed),
-        WorldConfig.from_dict(world_overrides(config)),
+        trained_world_config(config),
         payload.get("progress", []),
     )

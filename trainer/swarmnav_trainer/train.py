@@ -79,10 +79,16 @@ def session_seed(run_seed: int, update: int, session: int, faults: int = 0) -> i
 
 
 def world_overrides(config: TrainConfig) -> dict:
+    """The world config fields a run sends with each reset (pure RL also masks a0)."""
     overrides = dict(config.env.world)
     if config.run.method == "pure_rl":
         overrides["mask_a0"] = True
     return overrides
+
+
+def trained_world_config(config: TrainConfig) -> WorldConfig:
+    """The world a run of ``config`` trains in, for evaluating its policy in-process."""
+    return WorldConfig.from_dict(world_overrides(config))
 
 
 def reset_session(client: Client, config: TrainConfig, seed: int) -> None:
@@ -359,7 +365,7 @@ def make_validator(config: TrainConfig) -> Validator | None:
     """The run's `Validator`, in the world config it trains in; None when validation is off."""
     if not config.validation.every:
         return None
-    return Validator(config, WorldConfig.from_dict(world_overrides(config)))
+    return Validator(config, trained_world_config(config))
 
 
 def train(
