@@ -9,7 +9,8 @@
 # default 1 degree: at 1 degree a3 / a4 barely change the heading, so an agent can only
 # wait or back up along its path; at 1 radian it can step aside. Trained the same way, the
 # degree policy scored 0.967 / 0.936 at N = 80 / 120 on basic, this one 0.983 / 0.971
-# (README, Results: 20,000 trials a row; run seed 0, while seed 1 ended at 0.951 / 0.912).
+# (README, Results: 20,000 trials a row; run seed 0 at entropy bonus 0.0005, where seed 1
+# ended at 0.951 / 0.912, locking where agents start packed; at 0.002 no seed of three did).
 env:
   scenario: basic
   agents: 80
@@ -31,7 +32,7 @@ ppo:
   buffer_size: 16384   # Table 1: 2048
   batch_size: 4096     # Table 1: 2048
   epochs: 4            # the paper is silent; ML-Agents' default is 3
-  entropy_coef: 0.0005
+  entropy_coef: 0.002   # 0.0005 left run seed 1 locked where agents start packed (README, Results)
 run:
   method: hybrid
   total_steps: 14000000   # Table 1: 5 M

@@ -25,7 +25,7 @@ ppo:
   buffer_size: 16384   # Table 1: 2048
   batch_size: 4096     # Table 1: 2048
   epochs: 4
-  entropy_coef: 0.0005
+  entropy_coef: 0.0005   # basic.yaml: 0.002; the committed pure-RL checkpoint was trained at 0.0005
 run:
   method: pure_rl
   total_steps: 8000000   # Table 1: 5 M

@@ -19,16 +19,17 @@ def test_the_paper_config_file_is_table_1():
     assert (config.ppo.learning_rate, config.ppo.batch_size, config.ppo.buffer_size) == (3e-4, 2048, 2048)
 
 
-def test_the_default_run_departs_from_table_1_in_its_rollouts_schedule_turn_unit_and_validation_only():
+def test_the_default_run_departs_from_table_1_in_rollouts_schedule_entropy_turn_unit_and_validation_only():
     basic, table1 = load_config(ROOT / "configs" / "basic.yaml").to_dict(), TrainConfig().to_dict()
     changed = {(section, key) for section in table1 for key in table1[section]
                if basic[section][key] != table1[section][key]}  # fmt: skip
     rollout = {("ppo", "buffer_size"), ("ppo", "batch_size"), ("ppo", "epochs")}
     schedule = {("ppo", "learning_rate"), ("run", "total_steps")}
     validation = {("validation", k) for k in ("every", "scenarios")}
-    assert changed == rollout | schedule | {("env", "world")} | validation
+    assert changed == rollout | schedule | {("ppo", "entropy_coef"), ("env", "world")} | validation
     ppo = basic["ppo"]
     assert (ppo["buffer_size"], ppo["batch_size"], ppo["epochs"]) == (16384, 4096, 4)
+    assert ppo["entropy_coef"] == 0.002
     assert (ppo["learning_rate"], basic["run"]["total_steps"]) == (2e-4, 14_000_000)
     assert basic["env"]["world"] == {"turn_unit": "radians"}
     assert basic["validation"]["every"] == basic["run"]["checkpoint_every"]
@@ -43,19 +44,19 @@ def test_the_default_run_validates_on_no_test_scenario_but_its_training_one():
     assert basic.validation.scenarios[basic.env.scenario] == basic.env.agents
 
 
-@pytest.mark.parametrize(("checkpoint", "config"), [
-    ("basic-hybrid-4fc.pt", "basic.yaml"), ("basic-pure-rl-4fc.pt", "pure_rl.yaml"),
+@pytest.mark.parametrize(("checkpoint", "config", "validated"), [
+    ("basic-hybrid-4fc.pt", "basic.yaml", True), ("basic-pure-rl-4fc.pt", "pure_rl.yaml", False),
 ])  # fmt: skip
-def test_each_committed_checkpoint_was_trained_with_its_config(checkpoint, config):
+def test_each_committed_checkpoint_was_trained_with_its_config(checkpoint, config, validated):
     from swarmnav_trainer.checkpoint import read_checkpoint
 
     payload = read_checkpoint(ROOT / "checkpoints" / checkpoint)
     trained = TrainConfig.from_dict(payload["config"]).to_dict()
     expected = load_config(ROOT / "configs" / config).to_dict()
-    # both were trained before validation existed; validation scores checkpoints and picks
-    # best.pt but changes no weight, and each committed file is its run's last checkpoint
-    assert trained.pop("validation")["every"] == 0
-    expected.pop("validation")
+    if not validated:
+        # trained before validation existed (which changes no weight): its run's last checkpoint
+        assert trained.pop("validation")["every"] == 0
+        expected.pop("validation")
     assert trained == expected
 
 
@@ -63,11 +64,13 @@ def test_pure_rl_is_the_default_run_with_a0_masked():
     basic, pure = (load_config(ROOT / "configs" / name).to_dict() for name in ("basic.yaml", "pure_rl.yaml"))
     changed = {(section, key) for section in basic for key in basic[section]
                if basic[section][key] != pure[section][key]}  # fmt: skip
-    # the committed pure-RL checkpoint was trained before validation existed: its best.pt
-    # was not used (the last checkpoint is committed), so it runs without one
-    assert changed == {("run", "method"), ("run", "total_steps"),
+    # the committed pure-RL checkpoint was trained before validation existed (its last
+    # checkpoint is committed, so it runs without one) and at basic.yaml's former entropy
+    # bonus, 0.0005
+    assert changed == {("run", "method"), ("run", "total_steps"), ("ppo", "entropy_coef"),
                        ("validation", "every"), ("validation", "scenarios")}  # fmt: skip
     assert (pure["run"]["method"], pure["run"]["total_steps"]) == ("pure_rl", 8_000_000)
+    assert pure["ppo"]["entropy_coef"] == 0.0005
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("*.yaml")), ids=lambda p: p.name)
