@@ -21,6 +21,9 @@ RUN useradd --create-home --uid 10001 swarmnav
 
 FROM base AS server
 USER swarmnav
+# Compile the simulator's kernels into NUMBA_CACHE_DIR now, so that a container serves within
+# a second or two instead of compiling for tens of seconds at every start.
+RUN python -m swarmnav_server.sim.warmup
 EXPOSE 50051
 HEALTHCHECK --interval=10s --timeout=5s --start-period=30s --retries=3 \
     CMD ["swarmnav-health", "127.0.0.1:50051"]

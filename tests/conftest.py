@@ -35,7 +35,7 @@ for _name in ("SWARMNAV_TOKEN", "SWARMNAV_TOKEN_FILE"):
 
 HOST = "127.0.0.1"
 READY_PREFIX = "swarmnav-server listening on "
-STARTUP_TIMEOUT_S = 60.0
+STARTUP_TIMEOUT_S = 180.0  # a fresh install compiles the kernels first (about 40 s here)
 SHARED_MAX_SESSIONS = 4096  # tests need not close their sessions on the shared server
 
 

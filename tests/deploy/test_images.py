@@ -1,12 +1,14 @@
 """The Dockerfile: its install steps are the README's commands, and the server image's
 steps, run on the host from exactly the files it copies, give a server without torch
-that its own CMD starts and its own HEALTHCHECK finds healthy."""
+that its own CMD starts, with its kernels already compiled, and its own HEALTHCHECK
+finds healthy."""
 
 from __future__ import annotations
 
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -16,6 +18,7 @@ from processes import Service, environment, free_port, succeeds, wait_until
 STAGES = dockerfile_stages(REPO / "Dockerfile")
 README = (REPO / "README.md").read_text(encoding="utf-8")
 SKIPPED_BY_CONTEXT = shutil.ignore_patterns("__pycache__", "*.pyc", "node_modules", "*.egg-info")
+WARM_START_S = 30.0  # a start that compiled the kernels takes about 40 s here, a warm one 1-2 s
 
 
 def _one_line(text: str) -> str:
@@ -35,6 +38,7 @@ def test_the_images_are_a_server_without_torch_and_a_trainer() -> None:
     assert all("torch" not in run and "[trainer]" not in run for run in _install_steps(STAGES["base"]))
     assert any("'.[trainer]'" in run for run in _install_steps(trainer))
     assert "USER swarmnav" in [f"USER {user}" for user in server.all("USER")]
+    assert "python -m swarmnav_server.sim.warmup" in server.all("RUN")
 
 
 @pytest.mark.parametrize("stage", ["base", "trainer"])
@@ -69,6 +73,12 @@ def test_server_image_steps_give_a_healthy_server_without_torch(tmp_path: Path) 
                               timeout=600)  # fmt: skip
         assert done.returncode == 0, f"{step}\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
 
+    for step in server.all("RUN"):  # as the image's user: fill numba's cache
+        done = subprocess.run(["bash", "-c", step], cwd=context, env=env, capture_output=True, text=True,
+                              timeout=600)  # fmt: skip
+        assert done.returncode == 0, f"{step}\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
+        assert "simulator kernels ready in" in done.stdout
+
     python = str(venv / "bin" / "python")
     probe = "import importlib.util as u; print(u.find_spec('torch') is None)"
     found = subprocess.run([python, "-c", probe], capture_output=True, text=True, env=env)
@@ -77,9 +87,11 @@ def test_server_image_steps_give_a_healthy_server_without_torch(tmp_path: Path) 
     port = free_port()  # the CMD as written, then loopback flags (argparse: the last one wins)
     command = [*exec_form(server.last("CMD")), "--host", "127.0.0.1", "--port", str(port)]
     health = [word.replace(":50051", f":{port}") for word in healthcheck_command(server.last("HEALTHCHECK"))]
+    began = time.monotonic()
     running = Service(command, env, tmp_path)  # not the checkout: only what was installed
     try:
         wait_until(lambda: succeeds(health, env, tmp_path), running, "server image CMD")
+        assert time.monotonic() - began < WARM_START_S, "the image's kernels were compiled again"
         scenarios = subprocess.run(
             [python, "-c", "import sys, swarmnav; c = swarmnav.Client(sys.argv[1]); "
              "print(' '.join(s.name for s in c.list_scenarios())); c.close()", f"127.0.0.1:{port}"],

@@ -21,7 +21,7 @@ class LocalServer:
     """
 
     def __init__(
-        self, *, host: str = "127.0.0.1", startup_timeout_s: float = 60.0, extra_args: Sequence[str] = ()
+        self, *, host: str = "127.0.0.1", startup_timeout_s: float = 180.0, extra_args: Sequence[str] = ()
     ) -> None:
         command = [
             sys.executable,

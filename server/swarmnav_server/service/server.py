@@ -31,6 +31,7 @@ from swarmnav.v1 import simulator_pb2
 
 from ..sim.config import WorldConfig
 from ..sim.scenario import Scenario, builtin_scenarios
+from ..sim.warmup import warm_up_kernels
 from ..viewer.http import ViewerServer
 from .auth import AuthInterceptor, Tokens, owner_of
 from .convert import Limits
@@ -193,7 +194,10 @@ class SimulatorServer:
         return host_port(self.options.host, self.port)
 
     def start(self) -> SimulatorServer:
-        """Bind (a free port when ``options.port`` is 0), serve, report SERVING.
+        """Bind (a free port when ``options.port`` is 0), warm the kernels, serve, report SERVING.
+
+        The simulator's kernels are compiled (or loaded from numba's cache) before the
+        port serves, so the first ``Reset`` is as fast as any other (`warm_up_kernels`).
 
         Raises:
             RuntimeError: the address cannot be bound.
@@ -215,6 +219,7 @@ class SimulatorServer:
                 self._grpc.stop(None)
                 target = host_port(self.options.host, self.options.viewer_port)
                 raise RuntimeError(f"viewer: cannot bind {target}: {exc}") from None
+        log.info("simulator kernels ready in %.1f s", warm_up_kernels())
         self._grpc.start()
         self.sessions.start_reaper()
         for name in ("", SERVICE_NAME):

@@ -106,7 +106,7 @@ class ServerGroup:
             would show one process's sessions only).
     """
 
-    def __init__(self, options: ServerOptions, processes: int, startup_timeout_s: float = 120.0) -> None:
+    def __init__(self, options: ServerOptions, processes: int, startup_timeout_s: float = 180.0) -> None:
         if processes < 1:
             raise ValueError(f"processes: must be >= 1, got {processes}")
         if options.viewer_port is not None and processes > 1:

@@ -23,7 +23,7 @@ const READY = /swarmnav-server listening on (\S+)/;
  * @param {{args?: string[], timeoutMs?: number}} [options] Extra server arguments.
  * @returns {Promise<RunningServer>}
  */
-function startServer({ args = [], timeoutMs = 60_000 } = {}) {
+function startServer({ args = [], timeoutMs = 180_000 } = {}) {
   if (!fs.existsSync(SERVER)) {
     return Promise.reject(new Error(`swarmnav server not found at ${SERVER}: set SWARMNAV_SERVER`));
   }
