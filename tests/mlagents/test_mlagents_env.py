@@ -222,6 +222,7 @@ def test_side_channel_bytes_of_mlagents_envs_parse(run_driver):
     [("agents", 2.5, "integer"), ("worlds", 0, "integer"), ("seed", -1, "integer"),
      ("speed", -1.0, "speed"), ("mask_a0", 0.5, "0 or 1"),
      ("mask_blocked_moves", 2, "mask_blocked_moves: must be 0 or 1"),
+     ("mask_contact_moves", -1, "mask_contact_moves: must be 0 or 1"),
      ("ray_count", 9, "not a swarmnav parameter"),
      ("agent_radius", 1e300, "agent_radius: must be at most"),  # overflowed the World before
      ("reward_arrival", 1e308, "rewards.arrival: must be in")],
@@ -245,10 +246,10 @@ def test_parameters_map_to_settings():
     settings = EnvSettings(builtin_scenarios()["basic"], None, 1, 0, WorldConfig())
     for key, value in [("agents", 30), ("worlds", 2), ("seed", 5), ("sensor_range", 12.5),
                        ("max_trial_steps", 99), ("mask_a0", 1), ("reward_collision", -1.0),
-                       ("mask_blocked_moves", 1)]:  # fmt: skip
+                       ("mask_blocked_moves", 1), ("mask_contact_moves", 1)]:  # fmt: skip
         settings = apply_parameter(settings, key, float(value))
     assert (settings.agents, settings.worlds, settings.seed) == (30, 2, 5)
     config = settings.config
     assert (config.ray_range, config.max_trial_steps, config.mask_a0) == (12.5, 99, True)
-    assert config.mask_blocked_moves
+    assert config.mask_blocked_moves and config.mask_contact_moves
     assert config.rewards.collision == -1.0 and config.rewards.arrival == 1.0

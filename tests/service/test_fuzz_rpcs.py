@@ -364,6 +364,7 @@ RESET_FIELDS = {
     "config.observation": ENUMS,
     "config.mask_a0": st.booleans(),
     "config.mask_blocked_moves": st.booleans(),
+    "config.mask_contact_moves": st.booleans(),
 }  # fmt: skip
 
 

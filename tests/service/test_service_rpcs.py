@@ -84,7 +84,7 @@ def test_get_spec(stub, server):
     config = spec.default_config
     for name in ("agent_radius", "speed", "turn_rate", "max_trial_steps", "safe_distance",
                  "arrival_radius", "ray_count", "ray_range", "mask_a0", "nav_margin",
-                 "min_trip_length", "rewards", "mask_blocked_moves"):  # fmt: skip
+                 "min_trip_length", "rewards", "mask_blocked_moves", "mask_contact_moves"):  # fmt: skip
         assert config.HasField(name), name
     assert config.turn_unit == pb.TURN_UNIT_DEGREES
     assert config.observation == pb.OBSERVATION_PRESET_DEFAULT
@@ -322,6 +322,25 @@ def test_blocked_moves_are_masked_per_agent_and_refused(stub):
                       f"actions.actions[{blocked}]")  # fmt: skip
     assert "masked" in details
     assert step(stub, session, np.ones(6)).batch.decision_steps.HasField("action_mask")
+
+
+def test_contact_moves_are_masked_per_agent_and_refused(stub):
+    config = pb.WorldConfig(mask_contact_moves=True)
+    response = reset(stub, scenario_name="circle_transport", agent_count=20, seed=3, config=config)
+    session, mask = response.session_id, from_tensor(response.batch.decision_steps.action_mask)
+    for _ in range(200):  # every agent follows its path to the far side, through the centre
+        if not mask[:, 0].all():
+            break
+        mask = from_tensor(step(stub, session, np.zeros(20)).batch.decision_steps.action_mask)
+    stopped = int(np.flatnonzero(~mask[:, 0])[0])
+    assert mask[:, [1, 3, 4]].all()
+    actions = np.where(mask[:, 0], 0, 1)
+    actions[stopped] = 0
+    details = refused(stub.Step, step_request(session, actions), grpc.StatusCode.INVALID_ARGUMENT,
+                      f"actions.actions[{stopped}]")  # fmt: skip
+    assert f"(navigate) is masked for agent {stopped}" in details
+    outcomes = step(stub, session, np.where(mask[:, 0], 0, 1)).batch.terminal_steps.outcomes
+    assert pb.OUTCOME_COLLIDED_AGENT not in outcomes
 
 
 @pytest.mark.parametrize(

@@ -12,6 +12,8 @@ from swarmnav_server.sim.collisions import (
     agent_contacts_reference,
     blocked_moves,
     blocked_moves_reference,
+    contact_moves,
+    contact_moves_reference,
     static_contacts,
     static_contacts_reference,
 )
@@ -86,6 +88,23 @@ def test_a_move_is_blocked_when_it_would_sweep_into_a_wall(blocked):
     assert got.tolist() == [[[True, False], [False, True], [False, False], [False, False]]]
 
 
+@pytest.mark.parametrize("contact", [contact_moves, contact_moves_reference], ids=["numba", "numpy"])
+def test_a_move_is_masked_when_it_heads_toward_an_agent_and_ends_within_reach(contact):
+    # Agent 0 at the origin, agent 1 at x = 3.5; d_safe 2 and speed 1 make the reach 3.
+    # Agent 0's moves end at x = 1 (toward 1, 2.5 from it: masked), at x = -1 (away: never
+    # masked) and at y = 1 (sideways, no component toward 1: allowed). Agent 1's moves
+    # end at x = 2.5 (toward 0, 2.5 from it: masked), at
+    # x = 4.5 (away) and at x = 3.5, y = 1 (sideways).
+    positions = np.array([[[0.0, 0.0], [3.5, 0.0]]])
+    ends = np.array([[
+        [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]],
+        [[2.5, 0.0], [4.5, 0.0], [3.5, 1.0]],
+    ]])  # fmt: skip
+    assert contact(positions, ends, 2.0, 1.0).tolist() == [[[True, False, False], [True, False, False]]]
+    far = positions + [[[0.0, 0.0], [4.5, 0.0]]]  # 8 apart: ends 7 away, beyond the reach
+    assert not contact(far, ends + [[[[0.0, 0.0]], [[4.5, 0.0]]]], 2.0, 1.0).any()
+
+
 def test_bad_inputs_are_refused():
     positions = np.zeros((1, 2, 2))
     with pytest.raises(ValueError, match="positions"):
@@ -96,6 +115,8 @@ def test_bad_inputs_are_refused():
         static_contacts(positions, positions, index(THIN_WALL, THIN_WALL), R)
     with pytest.raises(ValueError, match="headings"):
         blocked_moves(positions, np.zeros((1, 3)), index(THIN_WALL), R, 1.0)
+    with pytest.raises(ValueError, match="ends"):
+        contact_moves(positions, np.zeros((1, 3, 3, 2)), 2.0, 1.0)
 
 
 def dense(shape, elements):
@@ -147,3 +168,15 @@ def test_compiled_blocked_moves_match_reference(motion, speed):
         blocked_moves(positions, headings, static, radius, speed),
         blocked_moves_reference(positions, headings, static, radius, speed),
     )
+
+
+@settings(max_examples=100, deadline=None)
+@given(motions(), st.sampled_from([0.5, 2.0, 5.0]), st.sampled_from([0.5, 1.0, 4.0]))
+def test_compiled_contact_moves_match_reference(motion, distance, speed):
+    positions, moved, _, _ = motion
+    rng = np.random.default_rng(int(abs(positions).sum() * 1000) % 2**32)
+    angles = rng.uniform(-np.pi, np.pi, positions.shape[:2] + (3,))
+    lengths = rng.uniform(0, speed, angles.shape) * rng.integers(0, 2, angles.shape)  # some stay put
+    ends = positions[:, :, None] + lengths[..., None] * np.stack([np.cos(angles), np.sin(angles)], -1)
+    expected = contact_moves_reference(positions, ends, distance, speed)
+    np.testing.assert_array_equal(contact_moves(positions, ends, distance, speed), expected)

@@ -17,6 +17,7 @@ from swarmnav_server.sim.kinematics import (
     TURN_RIGHT,
     apply_actions,
     apply_actions_reference,
+    move_ends,
 )
 
 KERNELS = [apply_actions, apply_actions_reference]
@@ -129,3 +130,19 @@ def test_compiled_kernel_matches_numpy_reference(seed, agents, speed, turn):
     results = [run(k, positions, headings, actions, waypoints, count, speed, turn) for k in KERNELS]
     for key in results[0]:
         np.testing.assert_allclose(results[0][key], results[1][key], rtol=1e-12, atol=1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), agents=st.integers(1, 40), speed=st.floats(0.1, 5.0))
+def test_move_ends_are_where_each_move_puts_every_agent(seed, agents, speed):
+    rng = np.random.default_rng(seed)
+    positions = rng.uniform(-50, 50, (agents, 2))
+    headings = rng.uniform(-math.pi, math.pi, agents)
+    count = rng.integers(1, 6, agents)
+    waypoints = np.cumsum(rng.uniform(-2, 2, (agents, 6, 2)), axis=1) + positions[:, None]
+    following = np.ones(agents, dtype=np.int64)
+    ends = move_ends(positions, headings, waypoints, count, following, speed)
+    for m, action in enumerate((NAVIGATE, FORWARD, BACKWARD)):
+        moved = run(apply_actions, positions, headings, np.full(agents, action), waypoints, count, speed)
+        np.testing.assert_array_equal(ends[:, m], moved["positions"])
+    assert following.tolist() == [1] * agents  # the inputs are left as they were

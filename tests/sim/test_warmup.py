@@ -28,7 +28,7 @@ kernels = {f"{m.__name__}.{k}": v for m in modules for k, v in vars(m).items()
 entered = lambda: {name: len(kernel.signatures) for name, kernel in kernels.items()}
 warm_up_kernels()
 after_warm_up = entered()
-configs = (WorldConfig(), WorldConfig(mask_blocked_moves=True, turn_unit="radians"),
+configs = (WorldConfig(), WorldConfig(mask_blocked_moves=True, mask_contact_moves=True, turn_unit="radians"),
            WorldConfig(observation="paper", mask_a0=True, max_trial_steps=5))
 rng = np.random.default_rng(0)
 for scenario in builtin_scenarios().values():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from swarmnav_server.sim.collisions import blocked_moves_reference
+from swarmnav_server.sim.collisions import blocked_moves_reference, contact_moves_reference
 from swarmnav_server.sim.config import WorldConfig
 from swarmnav_server.sim.kinematics import BACKWARD, FORWARD, NAVIGATE, STAY
 from swarmnav_server.sim.metrics import Outcome, extra_distance
@@ -141,6 +141,81 @@ def test_a_masked_move_is_refused_and_changes_nothing(basic):
     with pytest.raises(ValueError, match=r"actions\[0\]: action 5 \(backward\) is masked .*static obstacle"):
         world.step(np.array([BACKWARD, NAVIGATE]))
     good = np.array([FORWARD, NAVIGATE])
+    np.testing.assert_array_equal(world.step(good).observations, twin.step(good).observations)
+
+
+def _moves_first(rng: np.random.Generator, mask: np.ndarray) -> np.ndarray:
+    """Random allowed actions, mostly a0, a2 and a5 (the moves that can meet another agent)."""
+    return (rng.random(mask.shape) * mask * np.array([4, 0.1, 2, 0.3, 0.3, 2])).argmax(1)
+
+
+@pytest.mark.parametrize("name", ["basic", "cross_road", "random_obstacle"])
+def test_contact_moves_are_masked_every_step_and_agents_never_collide(name):
+    scenario = builtin_scenarios()[name]
+    config = WorldConfig(mask_contact_moves=True, turn_unit="radians")
+    world = World(scenario, config, agent_count=60, world_count=2, seed=5)
+    batch = world.reset()
+    rng = np.random.default_rng(1)
+    masked = collisions = 0
+    for _ in range(250):
+        ends = world._move_ends().reshape(2, 60, 3, 2)
+        contact = contact_moves_reference(world.positions, ends, 2.0, 1.0).reshape(-1, 3)
+        assert batch.action_mask[:, [NAVIGATE, FORWARD, BACKWARD]].tolist() == (~contact).tolist()
+        assert batch.action_mask[:, [STAY, 3, 4]].all()
+        masked += int(contact.sum())
+        batch = world.step(_moves_first(rng, batch.action_mask))
+        collisions += int((batch.outcomes == Outcome.COLLIDED_AGENT).sum())
+    assert masked > 100
+    assert collisions == 0
+
+
+def test_without_the_contact_mask_the_same_walk_collides():
+    scenario = builtin_scenarios()["cross_road"]
+    world = World(scenario, WorldConfig(turn_unit="radians"), agent_count=60, world_count=2, seed=5)
+    batch = world.reset()
+    rng = np.random.default_rng(1)
+    collisions = 0
+    for _ in range(250):
+        batch = world.step(_moves_first(rng, batch.action_mask))
+        collisions += int((batch.outcomes == Outcome.COLLIDED_AGENT).sum())
+    assert collisions > 10
+
+
+def test_move_ends_are_where_the_step_puts_agents_even_after_a_deviation():
+    scenario = builtin_scenarios()["random_obstacle"]
+    world = World(scenario, WorldConfig(mask_contact_moves=True), agent_count=40, seed=2)
+    batch = world.reset()
+    rng = np.random.default_rng(3)
+    checked = deviated = 0
+    for step in range(120):
+        mask = batch.action_mask
+        if step % 2:  # every agent that may takes one move, the same for all
+            move = (NAVIGATE, FORWARD, BACKWARD)[step // 2 % 3]
+            ends = world._move_ends()[:, (NAVIGATE, FORWARD, BACKWARD).index(move)]
+            deviated += int(world._deviated.sum()) if move == NAVIGATE else 0
+            actions = np.where(mask[:, move], move, STAY)
+            batch = world.step(actions)
+            kept = np.setdiff1d(np.flatnonzero(actions == move), batch.terminal_agents)
+            np.testing.assert_array_equal(world._pos[kept], ends[kept])
+            checked += len(kept)
+        else:
+            batch = world.step(_moves_first(rng, mask))
+    assert checked > 1000 and deviated > 20
+
+
+def test_a_move_masked_for_contact_is_refused_and_changes_nothing(basic):
+    world, _ = make(basic, 2, mask_contact_moves=True)
+    twin, _ = make(basic, 2, mask_contact_moves=True)
+    for w in (world, twin):
+        w.place(0, (0.0, 0.0), (50.0, 0.0), heading=0.0)  # 2.5 short of agent 1, facing it
+        w.place(1, (2.5, 0.0), (2.5, 50.0), heading=np.pi / 2)
+        batch = w.step(np.array([STAY, STAY]))
+    assert batch.action_mask[0].tolist() == [False, True, False, True, True, True]
+    assert batch.action_mask[1].tolist() == [True, True, True, True, True, True]
+    refusal = r"actions\[0\]: action 0 \(navigate\) is masked .*mask_contact_moves"
+    with pytest.raises(ValueError, match=refusal):
+        world.step(np.array([NAVIGATE, STAY]))
+    good = np.array([BACKWARD, NAVIGATE])
     np.testing.assert_array_equal(world.step(good).observations, twin.step(good).observations)
 
 

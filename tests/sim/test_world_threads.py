@@ -35,8 +35,9 @@ def test_parallel_steps_are_bit_identical_to_serial_ones(scenario, worlds, threa
     assert ended > 0  # the re-initialisation path ran
 
 
-def test_blocked_move_masks_are_bit_identical_on_threads():
-    config = WorldConfig(mask_blocked_moves=True)
+@pytest.mark.parametrize("contact", [False, True])
+def test_move_masks_are_bit_identical_on_threads(contact):
+    config = WorldConfig(mask_blocked_moves=True, mask_contact_moves=contact)
     serial, parallel = (
         World(builtin_scenarios()["four_wall"], config, agent_count=30, world_count=3, seed=2, threads=t)
         for t in (1, 2)

@@ -130,6 +130,27 @@ def test_masking_blocked_moves_removes_static_collisions(tmp_path, capsys):
     assert json.loads(out.read_text())["four_wall"]["navigate, blocked moves masked"]["30"]["trials"] == 10
 
 
+def test_masking_contact_moves_removes_agent_collisions(tmp_path, capsys):
+    from swarmnav_trainer.cli import tables
+
+    args = ["--policy", "navigate", "--scenario", "cross_road", "--agents", "40", "--trials", "200", "--json"]
+    assert eval_cli.main(args) == 0
+    (plain,) = json.loads(capsys.readouterr().out)["results"]
+    assert eval_cli.main([*args, "--mask-contact-moves", "--max-steps", "3000"]) == 0
+    masked = json.loads(capsys.readouterr().out)
+    assert masked["policy"] == "navigate, contact moves masked"
+    (row,) = masked["results"]
+    assert plain["collision_rate"] > 0.5  # a0 alone: no avoidance
+    assert row["collision_rate"] == row["static_collision_rate"] == 0.0
+    out = tmp_path / "tables.json"
+    args = ["--navigate", "--scenario", "four_wall", "--trials", "10", "--mask-blocked-moves",
+            "--mask-contact-moves", "--max-steps", "3000", "--json", str(out)]  # fmt: skip
+    assert tables.main(args) == 0
+    label = "navigate, blocked and contact moves masked"
+    assert f"| 30 | **ours: {label}** |" in capsys.readouterr().out
+    assert json.loads(out.read_text())["four_wall"][label]["30"]["trials"] >= 0
+
+
 def test_tables_refuse_a_trial_count_below_one():
     from swarmnav_trainer.cli import tables
 

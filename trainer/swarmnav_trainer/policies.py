@@ -31,16 +31,26 @@ class LoadedPolicy:
     progress: list[dict]  # learning curve rows of a checkpoint (empty for built-ins)
 
 
-BLOCKED_MOVES_MASKED = "blocked moves masked"  # the suffix naming such a policy
-
-
-def with_blocked_moves_masked(policy: LoadedPolicy) -> LoadedPolicy:
-    """``policy`` in its world config with ``mask_blocked_moves`` on: a2 / a5 are masked
-    where they would hit a static obstacle (a no-op when it was trained that way)."""
-    if policy.world_config.mask_blocked_moves:
+def with_moves_masked(policy: LoadedPolicy, blocked: bool = False, contact: bool = False) -> LoadedPolicy:
+    """``policy`` in its world config with ``mask_blocked_moves`` (a2 / a5 masked where they
+    would hit a static obstacle) and / or ``mask_contact_moves`` (a0 / a2 / a5 masked where
+    they could end in contact with another agent) turned on. Its name gains a suffix
+    (`masked_suffix`) for each mask it was not trained with."""
+    added = {
+        "mask_blocked_moves": blocked and not policy.world_config.mask_blocked_moves,
+        "mask_contact_moves": contact and not policy.world_config.mask_contact_moves,
+    }
+    if not any(added.values()):
         return policy
-    config = policy.world_config.replace(mask_blocked_moves=True)
-    return replace(policy, name=f"{policy.name}, {BLOCKED_MOVES_MASKED}", world_config=config)
+    config = policy.world_config.replace(**{name: True for name, on in added.items() if on})
+    suffix = masked_suffix(added["mask_blocked_moves"], added["mask_contact_moves"])
+    return replace(policy, name=f"{policy.name}, {suffix}", world_config=config)
+
+
+def masked_suffix(blocked: bool, contact: bool) -> str:
+    """"blocked moves masked", "contact moves masked" or "blocked and contact moves masked"."""
+    kinds = [kind for kind, on in (("blocked", blocked), ("contact", contact)) if on]
+    return f"{' and '.join(kinds)} moves masked"
 
 
 def evaluate_policy(

@@ -12,6 +12,7 @@ reset); each accepted key overrides one setting from the next reset on
   ``max_trial_steps``, ``safe_distance``, ``arrival_radius``, ``ray_range``,
   ``nav_margin``, ``min_trip_length``; ``mask_a0``: 1 = pure RL, 0 = hybrid;
   ``mask_blocked_moves``: 1 masks a2 / a5 where they would hit a static obstacle;
+  ``mask_contact_moves``: 1 masks a0 / a2 / a5 where they could end in contact with an agent;
 - ``reward_navigation``, ``reward_collision``, ``reward_arrival``, ``reward_step``.
 
 ``ray_count`` and the observation preset are not parameters: they change the
@@ -33,7 +34,7 @@ _CONFIG_FLOATS = (
     "nav_margin", "min_trip_length",
 )  # fmt: skip
 _CONFIG_INTS = ("max_trial_steps",)
-_CONFIG_FLAGS = ("mask_a0", "mask_blocked_moves")  # 0 or 1
+_CONFIG_FLAGS = ("mask_a0", "mask_blocked_moves", "mask_contact_moves")  # 0 or 1
 _REWARD_PREFIX = "reward_"
 _ALIASES = {"sensor_range": "ray_range"}
 MAX_SEED = 2**32 - 1

@@ -58,6 +58,7 @@ OBSERVATION_PRESETS = {
 _SCALAR_CONFIG_FIELDS = (
     "agent_radius", "speed", "turn_rate", "max_trial_steps", "safe_distance", "arrival_radius",
     "ray_count", "ray_range", "mask_a0", "nav_margin", "min_trip_length", "mask_blocked_moves",
+    "mask_contact_moves",
 )  # fmt: skip
 _REWARD_TERMS = ("navigation", "collision", "arrival", "step")
 # Serialized bytes per agent besides its observations: id, reward, mask, seen count,

@@ -1,4 +1,5 @@
-"""Contact detection: agents too close to each other, and agents sweeping into static edges."""
+"""Contact detection: agents too close to each other, and agents sweeping into static edges;
+the moves that would sweep into an edge, and those that could bring two agents into contact."""
 
 from __future__ import annotations
 
@@ -121,6 +122,50 @@ def blocked_moves_reference(
     )
 
 
+def contact_moves(
+    positions: np.ndarray, ends: np.ndarray, collision_distance: float, speed: float
+) -> np.ndarray:
+    """(W, N, M) bool: move m of agent i (ending at ``ends[w, i, m]``) heads toward another
+    agent j (a positive component along ``p_j - p_i``) and ends closer than
+    ``collision_distance + speed`` to j's centre now.
+
+    Masking these moves for every agent rules agent contacts out: j moves at most
+    ``speed``, so a move that ends that far from j's centre stays ``collision_distance``
+    clear of wherever j goes, and two agents that both keep from heading toward each other
+    do not get closer. Staying and turning are never masked.
+
+    Args:
+        positions: (W, N, 2) float64 agent centres.
+        ends: (W, N, M, 2) float64 centres after each move (`kinematics.move_ends`).
+        collision_distance: d_safe.
+        speed: v0, the farthest any agent moves in a step.
+    """
+    _check_positions(positions)
+    if ends.ndim != 4 or ends.shape[:2] != positions.shape[:2] or ends.shape[3] != 2:
+        raise ValueError(f"ends: expected shape {positions.shape[:2] + (-1, 2)}, got {ends.shape}")
+    return _contact_moves(positions, ends, float(collision_distance), float(speed))
+
+
+def contact_moves_reference(
+    positions: np.ndarray, ends: np.ndarray, collision_distance: float, speed: float
+) -> np.ndarray:
+    """`contact_moves` by brute force over all pairs, in plain numpy."""
+    _check_positions(positions)
+    step = ends - positions[:, :, None, :]  # (W, N, M, 2)
+    to_other = positions[:, None, :, :] - positions[:, :, None, :]  # (W, N, N, 2): i to j
+    toward = np.einsum("wimd,wijd->wimj", step, to_other) > 0
+    gap = ends[:, :, :, None, :] - positions[:, None, None, :, :]  # (W, N, M, N, 2)
+    near = (gap * gap).sum(axis=-1) < _contact_reach(collision_distance, speed) ** 2
+    others = ~np.eye(positions.shape[1], dtype=bool)[None, :, None, :]
+    return (toward & near & others).any(axis=3)
+
+
+def _contact_reach(collision_distance: float, speed: float) -> float:
+    """How far from another centre a move toward it must end; a hair over
+    ``collision_distance + speed`` so rounding cannot undo the guarantee."""
+    return (collision_distance + speed) * (1.0 + 1e-9)
+
+
 def _orientation(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (
         c[..., 0] - a[..., 0]
@@ -225,6 +270,39 @@ def _blocked_moves(
     blocked[..., 0] = _static_contacts(positions, positions + step, radius, *static)
     blocked[..., 1] = _static_contacts(positions, positions - step, radius, *static)
     return blocked
+
+
+@njit(cache=True, nogil=True)
+def _contact_moves(positions, ends, collision_distance, speed):
+    n_worlds, n_agents, n_moves = ends.shape[0], ends.shape[1], ends.shape[2]
+    reach = (collision_distance + speed) * (1.0 + 1e-9)  # as `_contact_reach`
+    near = reach + speed  # the farthest a masked move's agent can stand from the other
+    frames, shapes, start, order = bucket_agents(positions, near)
+    masked = np.zeros((n_worlds, n_agents, n_moves), dtype=np.bool_)
+    reach2 = reach * reach
+    reach_box = near * (1.0 + 1e-9) + 1e-9
+    for w in range(n_worlds):
+        n_x, n_y = shapes[w, 1], shapes[w, 2]
+        for i in range(n_agents):
+            px, py = positions[w, i, 0], positions[w, i, 1]
+            x0 = cell_index(px - reach_box, frames[w, 0], frames[w, 2], n_x)
+            x1 = cell_index(px + reach_box, frames[w, 0], frames[w, 2], n_x)
+            y0 = cell_index(py - reach_box, frames[w, 1], frames[w, 2], n_y)
+            y1 = cell_index(py + reach_box, frames[w, 1], frames[w, 2], n_y)
+            for cy in range(y0, y1 + 1):
+                for cx in range(x0, x1 + 1):
+                    c = shapes[w, 0] + cy * n_x + cx
+                    for k in range(start[c], start[c + 1]):
+                        j = order[k] - w * n_agents
+                        if j == i:
+                            continue
+                        qx, qy = positions[w, j, 0], positions[w, j, 1]
+                        for m in range(n_moves):
+                            ex, ey = ends[w, i, m, 0], ends[w, i, m, 1]
+                            toward = (ex - px) * (qx - px) + (ey - py) * (qy - py) > 0.0
+                            if toward and (ex - qx) ** 2 + (ey - qy) ** 2 < reach2:
+                                masked[w, i, m] = True
+    return masked
 
 
 @njit(cache=True, inline="always")

@@ -53,6 +53,7 @@ class WorldConfig:
     observation: Literal["default", "paper"] = "default"
     mask_a0: bool = False  # the "pure RL" baseline: a0 is not offered
     mask_blocked_moves: bool = False  # mask a2 / a5 where they would hit a static obstacle
+    mask_contact_moves: bool = False  # mask a0 / a2 / a5 that could end in contact with an agent
     nav_margin: float = 0.05  # extra inflation of obstacles for the navmesh, beyond r
     min_trip_length: float = 5.0  # shortest start-to-goal path a sampler accepts
     rewards: RewardConfig = field(default_factory=RewardConfig)
@@ -83,7 +84,7 @@ class WorldConfig:
             and self.safe_distance > 0
         ):
             raise ConfigError(f"safe_distance: must be a finite number > 0, got {self.safe_distance!r}")
-        for name in ("mask_a0", "mask_blocked_moves"):
+        for name in ("mask_a0", "mask_blocked_moves", "mask_contact_moves"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name}: must be a boolean, got {getattr(self, name)!r}")
         if not isinstance(self.rewards, RewardConfig):

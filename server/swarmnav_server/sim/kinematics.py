@@ -92,6 +92,36 @@ def apply_actions(
             headings[a] = _wrap(headings[a] - turn)
 
 
+MOVES = (NAVIGATE, FORWARD, BACKWARD)  # the actions that change an agent's position
+
+
+def move_ends(
+    positions: np.ndarray,
+    headings: np.ndarray,
+    waypoints: np.ndarray,
+    waypoint_count: np.ndarray,
+    waypoint_next: np.ndarray,
+    speed: float,
+) -> np.ndarray:
+    """(A, 3, 2): where each of `MOVES` (a0, a2, a5) would put every agent this step.
+
+    Computed by `apply_actions` on copies, so it is exactly where the step would put them
+    (a0 on the path as it is now: a deviated agent replans first, see `World`).
+    """
+    count = len(positions)
+    ends = np.empty((count, len(MOVES), 2))
+    moved, velocity = np.empty(count), np.empty(count)
+    deviated = np.zeros(count, dtype=np.bool_)
+    for m, action in enumerate(MOVES):
+        end = positions.copy()
+        apply_actions(
+            end, headings.copy(), np.full(count, action, dtype=np.int64), waypoints, waypoint_count,
+            waypoint_next.copy(), float(speed), 0.0, moved, velocity, deviated,
+        )  # fmt: skip
+        ends[:, m] = end
+    return ends
+
+
 def apply_actions_reference(
     positions: np.ndarray,
     headings: np.ndarray,

@@ -6,7 +6,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .kinematics import NAVIGATE
+from .kinematics import NAVIGATE, STAY
 
 Policy = Callable[[np.ndarray, np.ndarray], np.ndarray]
 """A policy maps (observations (A, D), action_mask (A, 6)) to int64 actions (A,)."""
@@ -15,10 +15,11 @@ POLICY_NAMES = ("navigate", "random")
 
 
 def navigate_policy(observations: np.ndarray, action_mask: np.ndarray) -> np.ndarray:
-    """Always a0: follow the navmesh path (the paper's pathfinding-only baseline)."""
-    if not action_mask[:, NAVIGATE].all():
-        raise ValueError("navigate policy: action 0 is masked in this world")
-    return np.zeros(len(observations), dtype=np.int64)
+    """a0 for every agent: follow the navmesh path (the paper's pathfinding-only baseline).
+
+    An agent whose a0 is masked (``mask_contact_moves``, or ``mask_a0``) stays put instead.
+    """
+    return np.where(action_mask[:, NAVIGATE], NAVIGATE, STAY).astype(np.int64)
 
 
 def random_policy(seed: int = 0) -> Policy:

@@ -18,7 +18,7 @@ from .scenario import builtin_scenarios
 from .world import World
 
 # Trials of two steps end (by timeout) at once, so the trial-restart kernels run too.
-_WARM_UP_CONFIG = WorldConfig(max_trial_steps=2, mask_blocked_moves=True)
+_WARM_UP_CONFIG = WorldConfig(max_trial_steps=2, mask_blocked_moves=True, mask_contact_moves=True)
 _WARM_UP_STEPS = 3
 _WARM_UP_AGENTS = 4
 
@@ -27,7 +27,7 @@ def warm_up_kernels() -> float:
     """Run tiny worlds through every compiled path; returns the seconds it took.
 
     The paths: one world (restarts inside the step kernel), two worlds (restarts from
-    Python), two worlds on two threads (chunked stepping), the blocked-move mask,
+    Python), two worlds on two threads (chunked stepping), the blocked- and contact-move masks,
     `World.place` and `NavMesh.locate`.
     """
     began = time.perf_counter()

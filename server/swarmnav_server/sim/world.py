@@ -15,7 +15,11 @@ One `step` applies every agent's action, then, in this order (paper §3.2, §4.1
    trial record is written, and it is re-initialised at once with a fresh start, goal
    and path; then every agent is observed;
 7. with ``mask_blocked_moves``, the action mask is recomputed: a2 / a5 are masked for
-   an agent whose move would sweep it into a static edge (`collisions.blocked_moves`).
+   an agent whose move would sweep it into a static edge (`collisions.blocked_moves`);
+   with ``mask_contact_moves``, a0 / a2 / a5 are masked for an agent whose move heads
+   toward another agent and ends within d_safe + v of it (`collisions.contact_moves`;
+   a deviated agent's a0 is judged on the path it would replan). With every agent
+   masked so, no two agents can collide.
 
 Agents are indexed flat, ``agent_id = world * N + slot``, and keep their id across
 trials, as ML-Agents agents do.
@@ -24,15 +28,25 @@ trials, as ML-Agents agents do.
 from __future__ import annotations
 
 import threading
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
 
-from .collisions import _agent_contacts, _blocked_moves, _static_contacts
+from .collisions import _agent_contacts, _blocked_moves, _contact_moves, _static_contacts
 from .config import WorldConfig
-from .kinematics import ACTION_COUNT, ACTION_NAMES, BACKWARD, FORWARD, NAVIGATE, apply_actions
+from .kinematics import (
+    ACTION_COUNT,
+    ACTION_NAMES,
+    BACKWARD,
+    FORWARD,
+    MOVES,
+    NAVIGATE,
+    apply_actions,
+    move_ends,
+)
 from .layout import Layout
 from .metrics import TRIAL_DTYPE, Outcome
 from .navmesh import NavMesh
@@ -491,6 +505,7 @@ class World:
             mask[:, NAVIGATE] = False
         self._action_mask = _frozen(mask)  # without blocked moves
         self._mask = self._action_mask  # the last batch's mask: the next actions must fit it
+        self._contact: np.ndarray | None = None  # (A, 3): MOVES masked by mask_contact_moves
         self._no_terminal = _NoTerminal(
             ids=_frozen(np.zeros(0, dtype=np.int32)),
             obs=_frozen(np.zeros((0, self.spec.observation_size), dtype=np.float32)),
@@ -757,26 +772,60 @@ class World:
             return ValueError(f"actions[{bad[0]}]: {acts[bad[0]]} is not in [0, {ACTION_COUNT})")
         a = int(np.flatnonzero(~self._mask[self._all, acts])[0])
         act = int(acts[a])
-        if act == NAVIGATE:
+        if not self._action_mask[a, act]:
             return ValueError(f"actions[{a}]: action 0 (navigate) is masked in this world")
-        return ValueError(
-            f"actions[{a}]: action {act} ({ACTION_NAMES[act]}) is masked for this agent: "
-            "the move would hit a static obstacle (mask_blocked_moves)"
-        )
+        if self._contact is not None and self._contact[a, MOVES.index(act)]:
+            reason = "the move could end in contact with another agent (mask_contact_moves)"
+        else:
+            reason = "the move would hit a static obstacle (mask_blocked_moves)"
+        name = ACTION_NAMES[act]
+        return ValueError(f"actions[{a}]: action {act} ({name}) is masked for this agent: {reason}")
 
     def _update_mask(self) -> np.ndarray:
         """The action mask for the agents' current poses (a new read-only array when
-        ``mask_blocked_moves`` is on: a2 / a5 are masked where they would hit a static edge)."""
-        if self.config.mask_blocked_moves:
-            cfg = self.config
+        ``mask_blocked_moves`` is on: a2 / a5 are masked where they would hit a static edge;
+        and when ``mask_contact_moves`` is on: a0 / a2 / a5 where they could end in contact
+        with another agent, `collisions.contact_moves`)."""
+        cfg = self.config
+        if not (cfg.mask_blocked_moves or cfg.mask_contact_moves):
+            return self._mask
+        mask = self._action_mask.copy()
+        if cfg.mask_blocked_moves:
             blocked = _blocked_moves(
                 self.positions, self.headings, cfg.agent_radius, cfg.speed, *self._static_arrays
             ).reshape(-1, 2)
-            mask = self._action_mask.copy()
             mask[:, FORWARD] &= ~blocked[:, 0]
             mask[:, BACKWARD] &= ~blocked[:, 1]
-            self._mask = _frozen(mask)
+        if cfg.mask_contact_moves:
+            ends = self._move_ends().reshape(self.world_count, self.agent_count, len(MOVES), 2)
+            self._contact = _contact_moves(self.positions, ends, cfg.collision_distance, cfg.speed).reshape(
+                -1, len(MOVES)
+            )
+            mask[:, list(MOVES)] &= ~self._contact
+        self._mask = _frozen(mask)
         return self._mask
+
+    def _move_ends(self) -> np.ndarray:
+        """(A, 3, 2): where a0, a2 and a5 would put each agent this step. A deviated agent's
+        a0 follows the path it would replan before moving (`_replan`), planned here on copies."""
+        cfg = self.config
+        ends = move_ends(
+            self._pos, self._head, self.waypoints, self.waypoint_count, self.waypoint_next, cfg.speed
+        )
+        if cfg.mask_a0:
+            return ends
+        plans = list(self._plans(np.flatnonzero(self._deviated)))
+        if plans:
+            agents = np.array([agent for agent, _ in plans])
+            longest = max(len(path) for _, path in plans)
+            waypoints = np.zeros((len(plans), longest, 2))
+            for row, (_, path) in enumerate(plans):
+                waypoints[row, : len(path)] = path
+            count = np.array([len(path) for _, path in plans], dtype=np.int64)
+            first = np.ones(len(plans), dtype=np.int64)  # as `_set_path`
+            replanned = move_ends(self._pos[agents], self._head[agents], waypoints, count, first, cfg.speed)
+            ends[agents, 0] = replanned[:, 0]
+        return ends
 
     def _observe(self, agents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Observations of ``agents`` (int64 ids) and the agents each one's rays hit."""
@@ -940,6 +989,13 @@ class World:
 
     def _replan(self, agents: np.ndarray) -> None:
         """New paths from where deviated agents stand now (they chose a0 again)."""
+        for agent, path in self._plans(agents):
+            self._set_path(agent, path)
+        self._deviated[agents] = False
+
+    def _plans(self, agents: np.ndarray) -> Iterator[tuple[int, np.ndarray]]:
+        """(agent, waypoints) of a new path from where each of ``agents`` stands to its goal;
+        an agent whose goal cannot be reached from there keeps its path and is left out."""
         worlds = agents // self.agent_count
         for w in np.unique(worlds):
             chosen = agents[worlds == w]
@@ -948,8 +1004,7 @@ class World:
             )
             for i, a in enumerate(chosen):
                 if np.isfinite(lengths[i]):
-                    self._set_path(int(a), waypoints[offsets[i] : offsets[i + 1]])
-        self._deviated[agents] = False
+                    yield int(a), waypoints[offsets[i] : offsets[i + 1]]
 
     def _grow_waypoints(self, needed: int) -> None:
         """Make room for paths of ``needed`` waypoints."""

@@ -24,7 +24,7 @@ from ..policies import (
     builtin_policy,
     checkpoint_policy,
     evaluate_policy,
-    with_blocked_moves_masked,
+    with_moves_masked,
 )
 
 
@@ -62,6 +62,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--mask-blocked-moves", action="store_true",
                    help="mask a2 / a5 where they would hit a static obstacle (the world option "
                    "mask_blocked_moves), on top of the policy's world config")  # fmt: skip
+    p.add_argument("--mask-contact-moves", action="store_true",
+                   help="mask a0 / a2 / a5 where they could end in contact with another agent "
+                   "(the world option mask_contact_moves), on top of the policy's world config")  # fmt: skip
     p.add_argument(
         "--out", help="folder for results.csv/json and PNGs (trajectories, crowdedness, learning curve)"
     )
@@ -84,7 +87,7 @@ def load_policy(args: argparse.Namespace) -> LoadedPolicy:
         policy = checkpoint_policy(args.checkpoint, temperature=args.temperature, seed=args.seed)
     else:
         policy = builtin_policy(args.policy or "navigate", args.seed)
-    return with_blocked_moves_masked(policy) if args.mask_blocked_moves else policy
+    return with_moves_masked(policy, args.mask_blocked_moves, args.mask_contact_moves)
 
 
 def result_rows(results: list[EvaluationResult]) -> list[dict]:

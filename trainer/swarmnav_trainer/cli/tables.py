@@ -11,11 +11,11 @@ from swarmnav_server.cli.arguments import non_negative_float, positive_int
 
 from ..paper import PAPER, markdown, measure
 from ..policies import (
-    BLOCKED_MOVES_MASKED,
     LoadedPolicy,
     builtin_policy,
     checkpoint_policy,
-    with_blocked_moves_masked,
+    masked_suffix,
+    with_moves_masked,
 )
 
 
@@ -39,6 +39,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--mask-blocked-moves", action="store_true",
                    help="mask a2 / a5 where they would hit a static obstacle (the world option "
                    "mask_blocked_moves), on top of each policy's world config")
+    p.add_argument("--mask-contact-moves", action="store_true",
+                   help="mask a0 / a2 / a5 where they could end in contact with another agent "
+                   "(the world option mask_contact_moves), on top of each policy's world config")
     p.add_argument("--json", help="also write every figure to this JSON file")
     return p  # fmt: skip
 
@@ -56,9 +59,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.navigate:
         policies["navigate"] = builtin_policy("navigate")
-    if args.mask_blocked_moves:
+    if args.mask_blocked_moves or args.mask_contact_moves:
+        suffix = masked_suffix(args.mask_blocked_moves, args.mask_contact_moves)
         policies = {
-            f"{name}, {BLOCKED_MOVES_MASKED}": with_blocked_moves_masked(policy)
+            f"{name}, {suffix}": with_moves_masked(policy, args.mask_blocked_moves, args.mask_contact_moves)
             for name, policy in policies.items()
         }
     scenarios = args.scenario or list(dict.fromkeys(name for name, _ in PAPER))

@@ -52,7 +52,7 @@ class RewardConfig(_message.Message):
     def __init__(self, navigation: _Optional[float] = ..., collision: _Optional[float] = ..., arrival: _Optional[float] = ..., step: _Optional[float] = ...) -> None: ...
 
 class WorldConfig(_message.Message):
-    __slots__ = ("agent_radius", "speed", "turn_rate", "turn_unit", "max_trial_steps", "safe_distance", "arrival_radius", "ray_count", "ray_range", "observation", "mask_a0", "nav_margin", "min_trip_length", "rewards", "mask_blocked_moves")
+    __slots__ = ("agent_radius", "speed", "turn_rate", "turn_unit", "max_trial_steps", "safe_distance", "arrival_radius", "ray_count", "ray_range", "observation", "mask_a0", "nav_margin", "min_trip_length", "rewards", "mask_blocked_moves", "mask_contact_moves")
     AGENT_RADIUS_FIELD_NUMBER: _ClassVar[int]
     SPEED_FIELD_NUMBER: _ClassVar[int]
     TURN_RATE_FIELD_NUMBER: _ClassVar[int]
@@ -68,6 +68,7 @@ class WorldConfig(_message.Message):
     MIN_TRIP_LENGTH_FIELD_NUMBER: _ClassVar[int]
     REWARDS_FIELD_NUMBER: _ClassVar[int]
     MASK_BLOCKED_MOVES_FIELD_NUMBER: _ClassVar[int]
+    MASK_CONTACT_MOVES_FIELD_NUMBER: _ClassVar[int]
     agent_radius: float
     speed: float
     turn_rate: float
@@ -83,7 +84,8 @@ class WorldConfig(_message.Message):
     min_trip_length: float
     rewards: RewardConfig
     mask_blocked_moves: bool
-    def __init__(self, agent_radius: _Optional[float] = ..., speed: _Optional[float] = ..., turn_rate: _Optional[float] = ..., turn_unit: _Optional[_Union[TurnUnit, str]] = ..., max_trial_steps: _Optional[int] = ..., safe_distance: _Optional[float] = ..., arrival_radius: _Optional[float] = ..., ray_count: _Optional[int] = ..., ray_range: _Optional[float] = ..., observation: _Optional[_Union[ObservationPreset, str]] = ..., mask_a0: _Optional[bool] = ..., nav_margin: _Optional[float] = ..., min_trip_length: _Optional[float] = ..., rewards: _Optional[_Union[RewardConfig, _Mapping]] = ..., mask_blocked_moves: _Optional[bool] = ...) -> None: ...
+    mask_contact_moves: bool
+    def __init__(self, agent_radius: _Optional[float] = ..., speed: _Optional[float] = ..., turn_rate: _Optional[float] = ..., turn_unit: _Optional[_Union[TurnUnit, str]] = ..., max_trial_steps: _Optional[int] = ..., safe_distance: _Optional[float] = ..., arrival_radius: _Optional[float] = ..., ray_count: _Optional[int] = ..., ray_range: _Optional[float] = ..., observation: _Optional[_Union[ObservationPreset, str]] = ..., mask_a0: _Optional[bool] = ..., nav_margin: _Optional[float] = ..., min_trip_length: _Optional[float] = ..., rewards: _Optional[_Union[RewardConfig, _Mapping]] = ..., mask_blocked_moves: _Optional[bool] = ..., mask_contact_moves: _Optional[bool] = ...) -> None: ...
 
 class ObservationField(_message.Message):
     __slots__ = ("name", "offset", "size", "low", "high", "description")
