@@ -233,3 +233,25 @@ test('maskBlockedMoves: the action mask changes per agent and step, and the serv
   });
   assert.equal((await client.step(new Int32Array(6).fill(1))).decisionSteps.agentIds.length, 6);
 });
+
+test('maskContactMoves: navigate is masked where it could end in contact, and refused', TEST_TIMEOUT, async () => {
+  const client = connect();
+  const n = 20;
+  let batch = await client.reset({ scenario: 'circle_transport', agentCount: n, seed: 3, config: { maskContactMoves: true } });
+  const navigateAllowed = () => [...Array(n).keys()].map((i) => batch.decisionSteps.actionMask[i * 6] === 1);
+  for (let step = 0; step < 200 && navigateAllowed().every(Boolean); step++) {
+    batch = await client.step(new Int32Array(n).fill(0)); // all to the far side, through the centre
+  }
+  const stopped = navigateAllowed().indexOf(false);
+  assert.ok(stopped >= 0);
+  const actions = Int32Array.from(navigateAllowed(), (allowed) => (allowed ? 0 : 1));
+  actions[stopped] = 0;
+  await assert.rejects(client.step(actions), (error) => {
+    assert.equal(error.codeName, 'INVALID_ARGUMENT');
+    assert.match(error.details, new RegExp(`actions\\.actions\\[${stopped}\\].*masked`));
+    return true;
+  });
+  actions[stopped] = 1;
+  assert.equal((await client.step(actions)).decisionSteps.agentIds.length, n);
+  await client.close();
+});
