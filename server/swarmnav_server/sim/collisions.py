@@ -210,10 +210,7 @@ def _agent_contacts(positions, collision_distance):
             if contact[w, i]:
                 continue
             px, py = positions[w, i, 0], positions[w, i, 1]
-            x0 = cell_index(px - reach_box, frames[w, 0], frames[w, 2], n_x)
-            x1 = cell_index(px + reach_box, frames[w, 0], frames[w, 2], n_x)
-            y0 = cell_index(py - reach_box, frames[w, 1], frames[w, 2], n_y)
-            y1 = cell_index(py + reach_box, frames[w, 1], frames[w, 2], n_y)
+            x0, x1, y0, y1 = _cell_box(px, py, reach_box, frames[w], n_x, n_y)
             for cy in range(y0, y1 + 1):
                 for cx in range(x0, x1 + 1):
                     c = shapes[w, 0] + cy * n_x + cx
@@ -285,10 +282,7 @@ def _contact_moves(positions, ends, collision_distance, speed):
         n_x, n_y = shapes[w, 1], shapes[w, 2]
         for i in range(n_agents):
             px, py = positions[w, i, 0], positions[w, i, 1]
-            x0 = cell_index(px - reach_box, frames[w, 0], frames[w, 2], n_x)
-            x1 = cell_index(px + reach_box, frames[w, 0], frames[w, 2], n_x)
-            y0 = cell_index(py - reach_box, frames[w, 1], frames[w, 2], n_y)
-            y1 = cell_index(py + reach_box, frames[w, 1], frames[w, 2], n_y)
+            x0, x1, y0, y1 = _cell_box(px, py, reach_box, frames[w], n_x, n_y)
             for cy in range(y0, y1 + 1):
                 for cx in range(x0, x1 + 1):
                     c = shapes[w, 0] + cy * n_x + cx
@@ -304,6 +298,17 @@ def _contact_moves(positions, ends, collision_distance, speed):
                                 masked[w, i, m] = True
     return masked
 
+
+@njit(cache=True, inline="always")
+def _cell_box(px, py, reach_box, frame, n_x, n_y):
+    """First and last cell columns and rows of a world's agent grid (`bucket_agents`
+    ``frame``: origin x, origin y, cell size) within ``reach_box`` of (px, py)."""
+    return (
+        cell_index(px - reach_box, frame[0], frame[2], n_x),
+        cell_index(px + reach_box, frame[0], frame[2], n_x),
+        cell_index(py - reach_box, frame[1], frame[2], n_y),
+        cell_index(py + reach_box, frame[1], frame[2], n_y),
+    )
 
 @njit(cache=True, inline="always")
 def _segment_distance2(ax, ay, bx, by, cx, cy, dx, dy):
