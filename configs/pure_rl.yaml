@@ -1,5 +1,6 @@
 # The paper's "Pure RL" baseline (§4.2): the default run (basic.yaml) with a0 masked out,
-# over 8 M agent-steps: the same trainer, network, rollouts, learning rate and radian turns.
+# over 8 M agent-steps: the same trainer, network, rollouts, learning rate, entropy bonus,
+# validation and radian turns.
 # The observation is the default preset, whose path_direction points at the next waypoint
 # of the path planned at the trial's start (on basic: straight at the goal); without a0 the
 # path is never replanned. With Table 1's rollouts and the world's 1-degree turns, this
@@ -25,8 +26,13 @@ ppo:
   buffer_size: 16384   # Table 1: 2048
   batch_size: 4096     # Table 1: 2048
   epochs: 4
-  entropy_coef: 0.0005   # basic.yaml: 0.002; the committed pure-RL checkpoint was trained at 0.0005
+  entropy_coef: 0.002   # as basic.yaml
 run:
   method: pure_rl
   total_steps: 8000000   # Table 1: 5 M
   checkpoint_every: 50
+validation:   # as basic.yaml: best.pt is the checkpoint that does best greedily on held-out maps
+  every: 50
+  scenarios: {basic: 80, group_swap: 30, pillars: 80}
+  trials: 2000
+  max_steps: 5000

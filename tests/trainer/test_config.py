@@ -44,33 +44,23 @@ def test_the_default_run_validates_on_no_test_scenario_but_its_training_one():
     assert basic.validation.scenarios[basic.env.scenario] == basic.env.agents
 
 
-@pytest.mark.parametrize(("checkpoint", "config", "validated"), [
-    ("basic-hybrid-4fc.pt", "basic.yaml", True), ("basic-pure-rl-4fc.pt", "pure_rl.yaml", False),
+@pytest.mark.parametrize(("checkpoint", "config"), [
+    ("basic-hybrid-4fc.pt", "basic.yaml"), ("basic-pure-rl-4fc.pt", "pure_rl.yaml"),
 ])  # fmt: skip
-def test_each_committed_checkpoint_was_trained_with_its_config(checkpoint, config, validated):
+def test_each_committed_checkpoint_was_trained_with_its_config(checkpoint, config):
     from swarmnav_trainer.checkpoint import read_checkpoint
 
     payload = read_checkpoint(ROOT / "checkpoints" / checkpoint)
     trained = TrainConfig.from_dict(payload["config"]).to_dict()
-    expected = load_config(ROOT / "configs" / config).to_dict()
-    if not validated:
-        # trained before validation existed (which changes no weight): its run's last checkpoint
-        assert trained.pop("validation")["every"] == 0
-        expected.pop("validation")
-    assert trained == expected
+    assert trained == load_config(ROOT / "configs" / config).to_dict()
 
 
 def test_pure_rl_is_the_default_run_with_a0_masked():
     basic, pure = (load_config(ROOT / "configs" / name).to_dict() for name in ("basic.yaml", "pure_rl.yaml"))
     changed = {(section, key) for section in basic for key in basic[section]
                if basic[section][key] != pure[section][key]}  # fmt: skip
-    # the committed pure-RL checkpoint was trained before validation existed (its last
-    # checkpoint is committed, so it runs without one) and at basic.yaml's former entropy
-    # bonus, 0.0005
-    assert changed == {("run", "method"), ("run", "total_steps"), ("ppo", "entropy_coef"),
-                       ("validation", "every"), ("validation", "scenarios")}  # fmt: skip
+    assert changed == {("run", "method"), ("run", "total_steps")}
     assert (pure["run"]["method"], pure["run"]["total_steps"]) == ("pure_rl", 8_000_000)
-    assert pure["ppo"]["entropy_coef"] == 0.0005
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("*.yaml")), ids=lambda p: p.name)
