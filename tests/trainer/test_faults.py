@@ -1,4 +1,5 @@
-"""Faults: a simulator killed mid-run (and restarted on its port), a trainer killed mid-save.
+"""Faults: a simulator killed mid-run (and restarted on its port) or hung (stopped, then
+continued), a trainer killed mid-save.
 
 A server that dies is a real ``swarmnav-server`` process on a fixed loopback port (below
 the ephemeral range, so nothing else takes it while the server is down), SIGKILLed and
@@ -87,6 +88,15 @@ class RestartableServer:
         self.process.kill()  # SIGKILL
         self.process.wait(timeout=WAIT_S)
         self.process.stdout.close()  # type: ignore[union-attr]
+
+    def pause(self) -> None:
+        """SIGSTOP: the port stays open, every call waits (a hung server)."""
+        assert self.process is not None
+        self.process.send_signal(signal.SIGSTOP)
+
+    def resume(self) -> None:
+        assert self.process is not None
+        self.process.send_signal(signal.SIGCONT)
 
     def stop(self) -> None:
         if self.process is not None and self.process.poll() is None:
@@ -180,6 +190,56 @@ def test_a_run_survives_two_server_kills(restartable_server, tmp_path, capsys):
     assert err.count(f"swarmnav-train: {server.address} unavailable (UNAVAILABLE: ") == 2, err
     assert err.count("), reconnecting\n") == 2, err
     assert err.count(f"swarmnav-train: {server.address} reconnected after ") == 2, err
+
+
+def test_a_run_survives_a_hung_server(restartable_server, tmp_path, capsys):
+    server, run_dir, updates = restartable_server, tmp_path / "run", 12
+    config = small_config()
+    config.env.timeout_s = 1.0  # the deadline that finds the server hung
+    config.env.reconnect_timeout_s = 30.0
+
+    def hang_for_a_while() -> None:
+        assert wait_until(lambda: rows_done(run_dir) >= 4, WAIT_S, 0.005), "no update 4"
+        server.pause()
+        time.sleep(2.5)  # over two deadlines: the step and at least one reset time out
+        server.resume()
+
+    join = in_background(hang_for_a_while)
+    try:
+        result = train(config, run_dir, [server.address], progress=False, max_updates=updates)
+    finally:
+        server.resume()  # never leave a stopped process behind a failed run
+    join()
+    assert server.starts == 1
+    assert result.updates == updates and result.agent_steps == updates * UPDATE_STEPS
+    assert [row["update"] for row in read_progress(run_dir / PROGRESS_NAME)] == list(range(1, updates + 1))
+    err = capsys.readouterr().err
+    assert f"swarmnav-train: {server.address} unavailable (DEADLINE_EXCEEDED: " in err, err
+    assert f"swarmnav-train: {server.address} reconnected after " in err, err
+
+
+def test_the_cli_gives_up_on_a_server_that_stays_hung(restartable_server, tmp_path, capsys):
+    server, run_dir = restartable_server, tmp_path / "run"
+    config_path = write_config(tmp_path / "small.yaml", small_config(total_steps=10**9))
+
+    def hang_for_good() -> None:
+        assert wait_until(lambda: rows_done(run_dir) >= 2, WAIT_S, 0.005), "training never started"
+        server.pause()
+
+    join = in_background(hang_for_good)
+    args = ["--config", str(config_path), "--env", server.address, "--run-dir", str(run_dir),
+            "--no-progress", "--env.timeout_s", "0.5", "--env.reconnect_timeout_s", "1.5"]  # fmt: skip
+    try:
+        assert train_cli.main(args) == 1
+    finally:
+        server.resume()
+    join()
+    err = capsys.readouterr().err
+    assert (
+        f"{server.address} did not come back within 1.5 s (env.reconnect_timeout_s), each call waiting "
+        "up to 0.5 s (env.timeout_s)" in err
+    ), err
+    assert read_checkpoint(run_dir / CHECKPOINT_NAME)["update"] == rows_done(run_dir) >= 2
 
 
 def test_the_cli_gives_up_after_the_reconnect_budget(restartable_server, tmp_path, capsys):

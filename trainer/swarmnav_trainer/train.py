@@ -1,8 +1,9 @@
 """The training loop: sessions → rollout → GAE → PPO update → logs and checkpoints.
 
 A server that dies and comes back costs the rollout in progress, not the run: when a
-step fails with UNAVAILABLE, NOT_FOUND (a restarted server does not know the session) or
-a broken stream, the rollout is dropped, every session is reset (a new session where the
+step fails with UNAVAILABLE, NOT_FOUND (a restarted server does not know the session),
+DEADLINE_EXCEEDED (a hung server: no answer within ``env.timeout_s``) or a broken
+stream, the rollout is dropped, every session is reset (a new session where the
 old one is gone), retrying with backoff for up to ``env.reconnect_timeout_s``, and the
 rollout is collected again (sessions reset after a fault get seeds of their own, see
 `session_seed`). After that budget the run ends with `ReconnectTimeoutError` and a
@@ -43,9 +44,12 @@ CONFIG_NAME = "config.yaml"
 BEST_NAME = "best.pt"  # the checkpoint with the best validation score (or recent training success)
 BEST_MIN_TRIALS = 200  # trials in the 50-update window before a best is kept (without validation)
 #: Step or reset failures after which a session is reopened: the server is down or
-#: restarting, it does not know the session (restarted), or the step stream broke.
+#: restarting, it does not know the session (restarted), it did not answer within the
+#: deadline (hung, or stopped), or the step stream broke.
 _CODE = grpc.StatusCode
-RECONNECT_CODES = frozenset({_CODE.UNAVAILABLE, _CODE.NOT_FOUND, _CODE.UNKNOWN, _CODE.CANCELLED})
+RECONNECT_CODES = frozenset(
+    {_CODE.UNAVAILABLE, _CODE.NOT_FOUND, _CODE.UNKNOWN, _CODE.CANCELLED, _CODE.DEADLINE_EXCEEDED}
+)
 BACKOFF_FIRST_S = 0.25  # wait before the second reconnect attempt; doubled after each
 BACKOFF_MAX_S = 2.0
 FAULT_SEED_STRIDE = 2_654_435_761  # ≈ 2**32 / golden ratio: reconnect seeds keep clear of checkpoint seeds
@@ -315,6 +319,8 @@ class TrainingLoop:
         left = budget - (time.monotonic() - down[target])
         if left <= 0:
             gave_up = f"{target} did not come back within {budget:g} s (env.reconnect_timeout_s)"
+            if error.code == _CODE.DEADLINE_EXCEEDED:
+                gave_up += f", each call waiting up to {self.config.env.timeout_s:g} s (env.timeout_s)"
             raise ReconnectTimeoutError(_CODE.UNAVAILABLE, f"{gave_up}: {error}")
         if self.should_stop():
             raise _StopRequested
