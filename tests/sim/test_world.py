@@ -203,6 +203,43 @@ def test_move_ends_are_where_the_step_puts_agents_even_after_a_deviation():
     assert checked > 1000 and deviated > 20
 
 
+class _PlansAgain(World):
+    """A world whose replans ignore the paths its contact mask planned."""
+
+    def _replan(self, agents: np.ndarray) -> None:
+        self._planned = {}
+        super()._replan(agents)
+
+
+def test_the_contact_mask_plans_each_deviated_agent_once_a_step_and_replans_reuse_it():
+    scenario = builtin_scenarios()["random_obstacle"]
+    config = WorldConfig(mask_contact_moves=True, turn_unit="radians")
+    worlds = [kind(scenario, config, agent_count=40, world_count=2, seed=4) for kind in (World, _PlansAgain)]
+    planned = [0, 0]
+    for i, world in enumerate(worlds):
+        plans = world._plans
+
+        def counted(agents: np.ndarray, i: int = i, plans=plans):
+            planned[i] += len(agents)
+            return plans(agents)
+
+        world._plans = counted
+    batches = [world.reset() for world in worlds]
+    rng = np.random.default_rng(8)
+    deviated = int(worlds[0]._deviated.sum())  # planned by each mask: after reset, after each step
+    replanned = 0
+    for _ in range(150):
+        actions = _moves_first(rng, batches[0].action_mask)
+        replanned += int((worlds[0]._deviated & (actions == NAVIGATE)).sum())
+        batches = [world.step(actions) for world in worlds]
+        deviated += int(worlds[0]._deviated.sum())
+        np.testing.assert_array_equal(batches[0].observations, batches[1].observations)
+        np.testing.assert_array_equal(batches[0].action_mask, batches[1].action_mask)
+    np.testing.assert_array_equal(worlds[0].waypoints, worlds[1].waypoints)
+    assert replanned > 50
+    assert planned[0] == deviated and planned[1] == deviated + replanned
+
+
 def test_a_move_masked_for_contact_is_refused_and_changes_nothing(basic):
     world, _ = make(basic, 2, mask_contact_moves=True)
     twin, _ = make(basic, 2, mask_contact_moves=True)

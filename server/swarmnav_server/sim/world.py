@@ -506,6 +506,9 @@ class World:
         self._action_mask = _frozen(mask)  # without blocked moves
         self._mask = self._action_mask  # the last batch's mask: the next actions must fit it
         self._contact: np.ndarray | None = None  # (A, 3): MOVES masked by mask_contact_moves
+        #: Paths `_move_ends` planned for the deviated agents from their current poses
+        #: (None: unreachable from there), reused by the next `_replan`.
+        self._planned: dict[int, np.ndarray | None] = {}
         self._no_terminal = _NoTerminal(
             ids=_frozen(np.zeros(0, dtype=np.int32)),
             obs=_frozen(np.zeros((0, self.spec.observation_size), dtype=np.float32)),
@@ -787,6 +790,7 @@ class World:
         and when ``mask_contact_moves`` is on: a0 / a2 / a5 where they could end in contact
         with another agent, `collisions.contact_moves`)."""
         cfg = self.config
+        self._planned = {}  # the poses it was planned from are gone
         if not (cfg.mask_blocked_moves or cfg.mask_contact_moves):
             return self._mask
         mask = self._action_mask.copy()
@@ -814,7 +818,9 @@ class World:
         )
         if cfg.mask_a0:
             return ends
-        plans = list(self._plans(np.flatnonzero(self._deviated)))
+        deviated = np.flatnonzero(self._deviated)
+        plans = list(self._plans(deviated))
+        self._planned = dict.fromkeys(deviated.tolist()) | dict(plans)
         if plans:
             agents = np.array([agent for agent, _ in plans])
             longest = max(len(path) for _, path in plans)
@@ -988,8 +994,15 @@ class World:
         )  # fmt: skip
 
     def _replan(self, agents: np.ndarray) -> None:
-        """New paths from where deviated agents stand now (they chose a0 again)."""
-        for agent, path in self._plans(agents):
+        """New paths from where deviated agents stand now (they chose a0 again); those
+        `_move_ends` planned from these poses are taken from it, not planned again."""
+        cached = [a for a in agents.tolist() if a in self._planned]
+        fresh = np.setdiff1d(agents, cached) if cached else agents
+        for agent in cached:
+            path = self._planned.pop(agent)
+            if path is not None:
+                self._set_path(agent, path)
+        for agent, path in self._plans(fresh):
             self._set_path(agent, path)
         self._deviated[agents] = False
 
