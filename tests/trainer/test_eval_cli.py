@@ -110,6 +110,24 @@ def test_a_temperature_samples_the_checkpoint_and_a_bad_one_is_refused(capsys):
         eval_cli.main([*args, "--temperature", "0.5", "--sample"])
 
 
+def test_tables_name_the_temperature_of_the_checkpoint_rows_only(tmp_path, capsys):
+    from pathlib import Path
+
+    from swarmnav_trainer.cli import tables
+
+    checkpoint = Path(__file__).resolve().parents[2] / "checkpoints" / "basic-hybrid-4fc.pt"
+    out = tmp_path / "tables.json"
+    args = ["--checkpoint", f"hybrid={checkpoint}", "--navigate", "--scenario", "circle_transport",
+            "--trials", "5", "--max-steps", "2000", "--temperature", "0.3", "--mask-contact-moves",
+            "--json", str(out)]  # fmt: skip
+    assert tables.main(args) == 0
+    text = capsys.readouterr().out
+    assert "| 20 | **ours: hybrid, contact moves masked, temperature 0.3** |" in text
+    assert "| 20 | **ours: navigate, contact moves masked** |" in text  # navigate never samples
+    rows = json.loads(out.read_text())["circle_transport"]
+    assert sorted(rows) == ["hybrid, contact moves masked, temperature 0.3", "navigate, contact moves masked"]
+
+
 def test_masking_blocked_moves_removes_static_collisions(tmp_path, capsys):
     from swarmnav_trainer.cli import tables
 

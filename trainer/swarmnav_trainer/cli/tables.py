@@ -46,6 +46,16 @@ def parser() -> argparse.ArgumentParser:
     return p  # fmt: skip
 
 
+def row_name(name: str, args: argparse.Namespace, tempered: bool) -> str:
+    """A policy's row label: its name, then the masks and the temperature it ran with."""
+    parts = [name]
+    if args.mask_blocked_moves or args.mask_contact_moves:
+        parts.append(masked_suffix(args.mask_blocked_moves, args.mask_contact_moves))
+    if tempered:
+        parts.append(f"temperature {args.temperature:g}")
+    return ", ".join(parts)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     policies: dict[str, LoadedPolicy] = {}
@@ -57,14 +67,15 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as error:
         print(f"swarmnav-tables: {error}", file=sys.stderr)
         return 2
+    tempered = set(policies) if args.temperature else set()
     if args.navigate:
         policies["navigate"] = builtin_policy("navigate")
     if args.mask_blocked_moves or args.mask_contact_moves:
-        suffix = masked_suffix(args.mask_blocked_moves, args.mask_contact_moves)
         policies = {
-            f"{name}, {suffix}": with_moves_masked(policy, args.mask_blocked_moves, args.mask_contact_moves)
+            name: with_moves_masked(policy, args.mask_blocked_moves, args.mask_contact_moves)
             for name, policy in policies.items()
         }
+    policies = {row_name(name, args, name in tempered): policy for name, policy in policies.items()}
     scenarios = args.scenario or list(dict.fromkeys(name for name, _ in PAPER))
     document: dict[str, dict] = {}
     for scenario in scenarios:
