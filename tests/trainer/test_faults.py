@@ -218,48 +218,35 @@ def test_a_run_survives_a_hung_server(restartable_server, tmp_path, capsys):
     assert f"swarmnav-train: {server.address} reconnected after " in err, err
 
 
-def test_the_cli_gives_up_on_a_server_that_stays_hung(restartable_server, tmp_path, capsys):
+@pytest.mark.parametrize("fault", ["killed", "hung"])
+def test_the_cli_gives_up_after_the_reconnect_budget(restartable_server, tmp_path, capsys, fault):
     server, run_dir = restartable_server, tmp_path / "run"
     config_path = write_config(tmp_path / "small.yaml", small_config(total_steps=10**9))
 
-    def hang_for_good() -> None:
+    def fail_for_good() -> None:
         assert wait_until(lambda: rows_done(run_dir) >= 2, WAIT_S, 0.005), "training never started"
-        server.pause()
+        server.kill() if fault == "killed" else server.pause()
 
-    join = in_background(hang_for_good)
-    args = ["--config", str(config_path), "--env", server.address, "--run-dir", str(run_dir),
-            "--no-progress", "--env.timeout_s", "0.5", "--env.reconnect_timeout_s", "1.5"]  # fmt: skip
-    try:
-        assert train_cli.main(args) == 1
-    finally:
-        server.resume()
-    join()
-    err = capsys.readouterr().err
-    assert (
-        f"{server.address} did not come back within 1.5 s (env.reconnect_timeout_s), each call waiting "
-        "up to 0.5 s (env.timeout_s)" in err
-    ), err
-    assert read_checkpoint(run_dir / CHECKPOINT_NAME)["update"] == rows_done(run_dir) >= 2
-
-
-def test_the_cli_gives_up_after_the_reconnect_budget(restartable_server, tmp_path, capsys):
-    server, run_dir = restartable_server, tmp_path / "run"
-    config_path = write_config(tmp_path / "small.yaml", small_config(total_steps=10**9))
-
-    def kill_for_good() -> None:
-        assert wait_until(lambda: rows_done(run_dir) >= 2, WAIT_S, 0.005), "training never started"
-        server.kill()
-
-    join = in_background(kill_for_good)
+    join = in_background(fail_for_good)
     started = time.monotonic()
     args = ["--config", str(config_path), "--env", server.address, "--run-dir", str(run_dir),
             "--no-progress", "--env.reconnect_timeout_s", "1.5"]  # fmt: skip
-    assert train_cli.main(args) == 1
+    if fault == "hung":
+        args += ["--env.timeout_s", "0.5"]
+    try:
+        assert train_cli.main(args) == 1
+    finally:
+        if fault == "hung":
+            server.resume()
     join()
     assert time.monotonic() - started < 30
     err = capsys.readouterr().err
-    assert f"{server.address} unavailable (UNAVAILABLE: " in err
-    assert f"{server.address} did not come back within 1.5 s (env.reconnect_timeout_s)" in err, err
+    code = "UNAVAILABLE" if fault == "killed" else "DEADLINE_EXCEEDED"
+    assert f"{server.address} unavailable ({code}: " in err
+    gave_up = f"{server.address} did not come back within 1.5 s (env.reconnect_timeout_s)"
+    if fault == "hung":
+        gave_up += ", each call waiting up to 0.5 s (env.timeout_s)"
+    assert gave_up in err, err
     saved = read_checkpoint(run_dir / CHECKPOINT_NAME)  # the last completed update, not the last checkpoint
     assert saved["update"] == rows_done(run_dir) >= 2
     assert f"holds update {saved['update']}: --resume continues" in err
