@@ -303,7 +303,7 @@ def test_masked_actions_are_refused(stub):
     session = reset(stub, **SMALL, config=pb.WorldConfig(mask_a0=True)).session_id
     details = refused(stub.Step, step_request(session, [1, 1, 0, 1, 1, 1]),
                       grpc.StatusCode.INVALID_ARGUMENT, "actions.actions[2]")  # fmt: skip
-    assert "masked" in details
+    assert "action 0 (navigate) is masked for agent 2: mask_a0 is on in this world" in details
     assert step(stub, session, np.ones(6)).batch.step_index == 1
 
 
@@ -320,7 +320,8 @@ def test_blocked_moves_are_masked_per_agent_and_refused(stub):
     actions[blocked] = 5
     details = refused(stub.Step, step_request(session, actions), grpc.StatusCode.INVALID_ARGUMENT,
                       f"actions.actions[{blocked}]")  # fmt: skip
-    assert "masked" in details
+    reason = "the move would hit a static obstacle (mask_blocked_moves)"
+    assert f"action 5 (backward) is masked for agent {blocked}: {reason}" in details
     assert step(stub, session, np.ones(6)).batch.decision_steps.HasField("action_mask")
 
 
@@ -338,7 +339,8 @@ def test_contact_moves_are_masked_per_agent_and_refused(stub):
     actions[stopped] = 0
     details = refused(stub.Step, step_request(session, actions), grpc.StatusCode.INVALID_ARGUMENT,
                       f"actions.actions[{stopped}]")  # fmt: skip
-    assert f"(navigate) is masked for agent {stopped}" in details
+    reason = "the move could end in contact with another agent (mask_contact_moves)"
+    assert f"(navigate) is masked for agent {stopped}: {reason}" in details
     outcomes = step(stub, session, np.where(mask[:, 0], 0, 1)).batch.terminal_steps.outcomes
     assert pb.OUTCOME_COLLIDED_AGENT not in outcomes
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -336,11 +336,16 @@ class ActionDecoder:
     Args:
         ids: int32 (A,), the agent ids of the last DecisionSteps, ascending.
         mask: bool (A, 6), the action mask of the last DecisionSteps.
+        reason: (row, action) → why the mask rules the action out (`World.mask_reason`);
+            None: the message names the agent only.
     """
 
-    def __init__(self, ids: np.ndarray, mask: np.ndarray) -> None:
+    def __init__(
+        self, ids: np.ndarray, mask: np.ndarray, reason: Callable[[int, int], str] | None = None
+    ) -> None:
         self.ids = ids
         self.mask = mask
+        self.reason = reason
         # The mask is usually one row repeated: then a 6-entry lookup checks every action.
         uniform = len(mask) == 0 or bool((mask == mask[0]).all())
         self._row = mask[0] if len(mask) else np.ones(ACTION_COUNT, bool)
@@ -387,9 +392,10 @@ class ActionDecoder:
                 bad = int(np.flatnonzero(~allowed)[0])
                 position = bad if given is None else int(np.flatnonzero(given == ids[bad])[0])
                 name = ACTION_NAMES[actions[bad]]
+                why = f": {self.reason(bad, int(actions[bad]))}" if self.reason is not None else ""
                 raise invalid(
                     f"actions.actions[{position}]: action {actions[bad]} ({name}) is masked "
-                    f"for agent {ids[bad]}"
+                    f"for agent {ids[bad]}{why}"
                 )
         return actions
 

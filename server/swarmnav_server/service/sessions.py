@@ -142,11 +142,17 @@ class Session:
         self._world = self._encoder = None
         self._broken = f"its step {self._step_index + 1} failed ({type(exc).__name__}: {exc})"
 
+    def _mask_reason(self, row: int, action: int) -> str:
+        """Why the mask of the last batch rules ``action`` out for decision row ``row``
+        (every agent decides at every step, so the row is the world's agent index)."""
+        world = self._world
+        return world.mask_reason(row, action) if world is not None else "the action mask of the last step"
+
     def _remember(self, batch: StepBatch) -> None:
         """The ids and mask the next actions must match (usually the same arrays again)."""
         decoder = self._decoder
         if batch.decision_agents is not decoder.ids or batch.action_mask is not decoder.mask:
-            self._decoder = ActionDecoder(batch.decision_agents, batch.action_mask)
+            self._decoder = ActionDecoder(batch.decision_agents, batch.action_mask, self._mask_reason)
 
 
 class StreamWatch:

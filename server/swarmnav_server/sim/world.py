@@ -775,14 +775,19 @@ class World:
             return ValueError(f"actions[{bad[0]}]: {acts[bad[0]]} is not in [0, {ACTION_COUNT})")
         a = int(np.flatnonzero(~self._mask[self._all, acts])[0])
         act = int(acts[a])
-        if not self._action_mask[a, act]:
-            return ValueError(f"actions[{a}]: action 0 (navigate) is masked in this world")
-        if self._contact is not None and self._contact[a, MOVES.index(act)]:
-            reason = "the move could end in contact with another agent (mask_contact_moves)"
-        else:
-            reason = "the move would hit a static obstacle (mask_blocked_moves)"
         name = ACTION_NAMES[act]
+        reason = self.mask_reason(a, act)
         return ValueError(f"actions[{a}]: action {act} ({name}) is masked for this agent: {reason}")
+
+    def mask_reason(self, agent: int, action: int) -> str:
+        """Why the current action mask rules ``action`` out for agent index ``agent``."""
+        if not self._action_mask[agent, action]:
+            return "mask_a0 is on in this world"
+        if self._contact is not None and action in MOVES and self._contact[agent, MOVES.index(action)]:
+            return "the move could end in contact with another agent (mask_contact_moves)"
+        if self.config.mask_blocked_moves and action in (FORWARD, BACKWARD):
+            return "the move would hit a static obstacle (mask_blocked_moves)"
+        return "the action mask of the last step"
 
     def _update_mask(self) -> np.ndarray:
         """The action mask for the agents' current poses (a new read-only array when
