@@ -1,7 +1,8 @@
-"""Start a ``swarmnav-server`` child process on a free loopback port."""
+"""Start a ``swarmnav-server`` child process on a free loopback port (and again if it dies)."""
 
 from __future__ import annotations
 
+import contextlib
 import queue
 import subprocess
 import sys
@@ -17,23 +18,22 @@ READY_PREFIX = "swarmnav-server listening on "
 class LocalServer:
     """A server subprocess, stopped (SIGTERM, then kill) on :meth:`stop` or ``with`` exit.
 
-    The trainer talks to it over gRPC exactly as to a remote one.
+    The trainer talks to it over gRPC exactly as to a remote one. If the process dies,
+    :meth:`restart_if_exited` starts it again on the same address.
     """
 
     def __init__(
         self, *, host: str = "127.0.0.1", startup_timeout_s: float = 180.0, extra_args: Sequence[str] = ()
     ) -> None:
-        command = [
-            sys.executable,
-            "-m",
-            "swarmnav_server.cli.server",
-            "--host",
-            host,
-            "--port",
-            "0",
-            *extra_args,
-        ]
-        self.process = subprocess.Popen(
+        self.host, self.startup_timeout_s, self.extra_args = host, startup_timeout_s, tuple(extra_args)
+        self.restarts = 0
+        self.process = self._start(port=0)
+        self.address = self._wait_ready()
+
+    def _start(self, port: int) -> subprocess.Popen[str]:
+        command = [sys.executable, "-m", "swarmnav_server.cli.server", "--host", self.host,
+                   "--port", str(port), *self.extra_args]  # fmt: skip
+        return subprocess.Popen(
             command,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
@@ -41,21 +41,24 @@ class LocalServer:
             start_new_session=True,  # a terminal's Ctrl-C reaches the trainer only; it stops the server
             preexec_fn=die_with_parent,  # SIGTERM when the trainer dies, however it dies
         )
-        self.address = self._wait_ready(startup_timeout_s)
 
-    def _wait_ready(self, timeout_s: float) -> str:
+    def _wait_ready(self) -> str:
         lines: queue.Queue[str] = queue.Queue()
         assert self.process.stdout is not None
         stdout = self.process.stdout
         threading.Thread(target=lambda: lines.put(stdout.readline()), daemon=True).start()
         try:
-            line = lines.get(timeout=timeout_s)
+            line = lines.get(timeout=self.startup_timeout_s)
         except queue.Empty:
             self.stop()
-            raise RuntimeError(f"local swarmnav-server did not start within {timeout_s:g} s") from None
+            timeout = self.startup_timeout_s
+            raise RuntimeError(f"local swarmnav-server did not start within {timeout:g} s") from None
         if not line.startswith(READY_PREFIX):
+            with contextlib.suppress(subprocess.TimeoutExpired):  # an early exit: its stderr says why
+                self.process.wait(timeout=10)
+            ended = self.process.stderr is not None and self.process.poll() is not None
+            error = self.process.stderr.read() if ended else ""  # type: ignore[union-attr]
             self.stop()
-            error = self.process.stderr.read() if self.process.stderr else ""
             raise RuntimeError(f"local swarmnav-server failed to start: {error.strip()[-2000:]}")
         # stderr is drained in the background so a chatty server never blocks on a full pipe
         threading.Thread(target=self._drain_stderr, daemon=True).start()
@@ -67,6 +70,25 @@ class LocalServer:
                 pass
         except (OSError, ValueError):  # closed by stop()
             pass
+
+    def restart_if_exited(self) -> int | None:
+        """Start the server again on its address if its process has ended; returns the
+        exit code of the process that ended (None: it is running, nothing was done).
+
+        Raises RuntimeError if the new process does not start (e.g. the port was taken).
+        """
+        code = self.process.poll()
+        if code is None:
+            return None
+        self.stop()  # closes the old pipes
+        port = int(self.address.rsplit(":", 1)[1])
+        self.process = self._start(port)
+        self.restarts += 1
+        address = self._wait_ready()
+        if address != self.address:  # cannot happen with a fixed port; a guard for the clients' sake
+            self.stop()
+            raise RuntimeError(f"local swarmnav-server came back on {address}, not {self.address}")
+        return code
 
     def stop(self, timeout_s: float = 10.0) -> None:
         if self.process.poll() is None:
@@ -87,4 +109,3 @@ class LocalServer:
         self, kind: type[BaseException] | None, value: BaseException | None, traceback: TracebackType | None
     ) -> None:
         self.stop()
-

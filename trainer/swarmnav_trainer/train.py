@@ -6,8 +6,9 @@ DEADLINE_EXCEEDED (a hung server: no answer within ``env.timeout_s``) or a broke
 stream, the rollout is dropped, every session is reset (a new session where the
 old one is gone), retrying with backoff for up to ``env.reconnect_timeout_s``, and the
 rollout is collected again (sessions reset after a fault get seeds of their own, see
-`session_seed`). After that budget the run ends with `ReconnectTimeoutError` and a
-checkpoint of the last completed update.
+`session_seed`). A local server (no addresses) that died is started again on its
+address. After that budget the run ends with `ReconnectTimeoutError` and a checkpoint
+of the last completed update.
 """
 
 from __future__ import annotations
@@ -119,8 +120,9 @@ def log(message: str) -> None:
 @contextlib.contextmanager
 def open_sessions(
     config: TrainConfig, addresses: Sequence[str], client_settings: dict | None = None
-) -> Iterator[list[Client]]:
-    """``env.sessions`` streaming sessions on each address (a local server when none).
+) -> Iterator[tuple[list[Client], LocalServer | None]]:
+    """``env.sessions`` streaming sessions on each address, and the local server
+    started when there is none (else None).
 
     Addresses are ``HOST:PORT`` or ``dns:///NAME:PORT`` (one server per address the
     name resolves to; see `expand_addresses`). ``client_settings`` are `Client` keyword
@@ -131,17 +133,18 @@ def open_sessions(
     """
     addresses = expand_addresses(addresses)
     settings = dict(client_settings or {})
+    local: LocalServer | None = None
     with contextlib.ExitStack() as stack:
         if not addresses:
-            addresses = [stack.enter_context(LocalServer()).address]
-            settings = {}
+            local = stack.enter_context(LocalServer())
+            addresses, settings = [local.address], {}
         clients = []
         for address in addresses:
             for _ in range(config.env.sessions):
                 client = Client(address, timeout=config.env.timeout_s, streaming=True, **settings)
                 stack.callback(_close_quietly, client)
                 clients.append(client)
-        yield clients
+        yield clients, local
 
 
 def _close_quietly(client: Client) -> None:
@@ -176,9 +179,10 @@ class TrainingLoop:
         payload: dict | None,
         progress: bool | Literal["lines"],
         validator: Validator | None = None,
+        local_server: LocalServer | None = None,
     ) -> None:
         self.config, self.clients, self.run_dir = config, clients, run_dir
-        self.validator = validator
+        self.validator, self.local_server = validator, local_server
         reset_sessions(clients, config, 0)
         spec = clients[0].behavior_spec
         stack = config.model.frame_stack
@@ -315,6 +319,7 @@ class TrainingLoop:
         if target not in down:
             down[target] = time.monotonic()
             log(f"{target} unavailable ({error}), reconnecting")
+        self._restart_local_server(target)
         budget = self.config.env.reconnect_timeout_s
         left = budget - (time.monotonic() - down[target])
         if left <= 0:
@@ -325,6 +330,20 @@ class TrainingLoop:
         if self.should_stop():
             raise _StopRequested
         time.sleep(min(delay, left))
+
+    def _restart_local_server(self, target: str) -> None:
+        """Start the local server again if it is ``target`` and its process has ended."""
+        local = self.local_server
+        if local is None or target != local.address:
+            return
+        try:
+            code = local.restart_if_exited()
+        except RuntimeError as error:  # e.g. its port was taken meanwhile: tried again after the backoff
+            log(f"{target}: the local server could not be restarted ({error})")
+            return
+        if code is not None:
+            restart = f"restart {local.restarts}"
+            log(f"{target}: the local server exited with code {code}; restarted it ({restart})")
 
     def validate(self, last: bool) -> dict[str, float]:
         """The validation figures of this update: measured every ``validation.every``
@@ -403,8 +422,8 @@ def train(
     if config.run.torch_threads:
         torch.set_num_threads(config.run.torch_threads)
     started = time.perf_counter()
-    with open_sessions(config, addresses, client_settings) as clients:
-        loop = TrainingLoop(config, clients, run_dir, payload, progress, validator)
+    with open_sessions(config, addresses, client_settings) as (clients, local_server):
+        loop = TrainingLoop(config, clients, run_dir, payload, progress, validator, local_server)
         loop.run(max_updates, should_stop)
     state = loop.state
     return TrainResult(
