@@ -14,7 +14,6 @@ from __future__ import annotations
 import os
 import queue
 import subprocess
-import sys
 import tempfile
 import threading
 from collections.abc import Callable, Iterator, Mapping
@@ -24,6 +23,7 @@ from typing import IO, Any
 
 import grpc
 import pytest
+from server_command import server_command
 from swarmnav.v1 import simulator_pb2_grpc
 from swarmnav_server.service import ServerOptions, SimulatorServer
 from swarmnav_server.sim.scenario import Scenario
@@ -98,11 +98,6 @@ class ServerProcess:
         """What the server has written to stderr so far."""
         self.stderr.flush()
         return Path(self.stderr.name).read_text(encoding="utf-8", errors="replace")
-
-
-def server_command() -> list[str]:
-    script = Path(sys.executable).with_name("swarmnav-server")
-    return [str(script)] if script.exists() else [sys.executable, "-m", "swarmnav_server.cli.server"]
 
 
 @pytest.fixture

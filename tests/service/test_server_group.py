@@ -6,18 +6,17 @@ import os
 import signal
 import socket
 import subprocess
-import sys
 from pathlib import Path
 
 import grpc
 import numpy as np
 import pytest
+from server_command import server_command
 from swarmnav import Client, SwarmnavError
 from swarmnav_server.service.server_group import probe_port
 from waiting import wait_until
 
 HOST = "127.0.0.1"
-SERVER_COMMAND = [sys.executable, "-m", "swarmnav_server.cli.server"]
 CLIENTS = 16  # all on one of two processes by chance: 2 ** -15
 WAIT_S = 60.0
 
@@ -136,7 +135,7 @@ def test_the_processes_die_with_a_killed_parent(start_server_process):
 
 def run_server(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [*SERVER_COMMAND, "--host", HOST, *args], capture_output=True, text=True, timeout=120
+        [*server_command(), "--host", HOST, *args], capture_output=True, text=True, timeout=120
     )
 
 

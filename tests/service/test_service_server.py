@@ -7,7 +7,6 @@ import dataclasses
 import queue
 import signal
 import subprocess
-import sys
 import threading
 import time
 
@@ -20,6 +19,7 @@ from grpc_reflection.v1alpha import reflection_pb2, reflection_pb2_grpc
 from grpc_reflection.v1alpha.proto_reflection_descriptor_database import (
     ProtoReflectionDescriptorDatabase,
 )
+from server_command import server_command
 from swarmnav.tensors import from_tensor, to_tensor
 from swarmnav.v1 import simulator_pb2 as pb
 from swarmnav.v1 import simulator_pb2_grpc
@@ -190,7 +190,7 @@ def test_the_command_refuses_a_bad_option_and_a_busy_port(server):
         cli.main(["--port", "70000"])
     assert caught.value.code == 2
     busy = subprocess.run(
-        [sys.executable, "-m", "swarmnav_server.cli.server", "--port", str(server.port)],
+        [*server_command(), "--port", str(server.port)],
         capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert busy.returncode == 1 and busy.stdout == ""

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from server_command import server_command
 from swarmnav_trainer import train as train_module
 from swarmnav_trainer.checkpoint import read_checkpoint
 from swarmnav_trainer.cli import train as train_cli
@@ -74,8 +75,7 @@ class RestartableServer:
         self.starts = 0
 
     def start(self) -> None:
-        script = Path(sys.executable).with_name("swarmnav-server")
-        command = [str(script), "--host", HOST, "--port", str(self.port)]
+        command = [*server_command(), "--host", HOST, "--port", str(self.port)]
         self.starts += 1
         log = (self.log_dir / f"server-{self.starts}.log").open("w", encoding="utf-8")
         self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=log, text=True)

@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 import pytest
+from server_command import server_command
 from swarmnav import Client
 from swarmnav_server.service.auth import Tokens
 from viewer_helpers import DEADLINE_S, EventStream, request, sessions, stepping, wait_for
@@ -227,15 +228,13 @@ def test_the_command_serves_the_viewer_and_prints_its_address(start_server_proce
 
 def test_the_command_refuses_a_viewer_port_that_is_taken(start_server_process, tmp_path):
     import subprocess
-    import sys
 
     first = start_server_process("--viewer-port", "0")
     lines: queue.Queue[str] = queue.Queue()
     threading.Thread(target=lambda: lines.put(first.process.stdout.readline()), daemon=True).start()
     port = lines.get(timeout=DEADLINE_S).rsplit(":", 1)[1].strip("/\n")
     done = subprocess.run(
-        [sys.executable, "-m", "swarmnav_server.cli.server", "--host", "127.0.0.1", "--port", "0",
-         "--viewer-port", port],
+        [*server_command(), "--host", "127.0.0.1", "--port", "0", "--viewer-port", port],
         capture_output=True, text=True, timeout=DEADLINE_S * 3,
     )  # fmt: skip
     assert done.returncode == 1 and "viewer: cannot bind" in done.stderr
