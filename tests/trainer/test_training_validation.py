@@ -73,6 +73,21 @@ def test_best_pt_is_the_checkpoint_with_the_highest_validation_score(server_addr
     assert make_validator(config)(model)[SCORE] == pytest.approx(scores[first_best])
 
 
+def test_a_stop_request_skips_the_validation_so_the_checkpoint_is_written_at_once(server_address, tmp_path):
+    rows_seen: list[int] = []
+
+    def stop_after_update_4() -> bool:  # asked once after each update
+        rows_seen.append(len(rows_seen) + 1)
+        return len(rows_seen) >= 4
+
+    config = validated(every=2)
+    result = train(config, tmp_path, [server_address], progress=False, should_stop=stop_after_update_4)
+    rows = read_progress(tmp_path / PROGRESS_NAME)
+    assert result.updates == len(rows) == 4  # update 4 is due for validation, and the last
+    assert [r["update"] for r in rows if not math.isnan(r[SCORE])] == [2]
+    assert read_checkpoint(tmp_path / CHECKPOINT_NAME)["update"] == 4
+
+
 def test_validation_changes_no_weight(server_address, tmp_path):
     plain = tiny_config()
     train(plain, tmp_path / "plain", [server_address], progress=False, max_updates=4)

@@ -214,13 +214,14 @@ class TrainingLoop:
                 agent_steps, figures = self.update()
                 updates += 1
                 minutes = (time.perf_counter() - started) / 60
+                stopping = should_stop()
                 last = (
                     self.state.agent_steps >= run.total_steps
                     or (run.max_minutes > 0 and minutes >= run.max_minutes)
                     or (max_updates is not None and updates >= max_updates)
-                    or should_stop()
+                    or stopping
                 )
-                figures.update(self.validate(last))
+                figures.update(self.validate(last, stopping))
                 self.reporter.log(self.state.update, agent_steps, figures)
                 self.keep_best(figures)
                 if last or self.state.update % run.checkpoint_every == 0:
@@ -345,12 +346,16 @@ class TrainingLoop:
             restart = f"restart {local.restarts}"
             log(f"{target}: the local server exited with code {code}; restarted it ({restart})")
 
-    def validate(self, last: bool) -> dict[str, float]:
+    def validate(self, last: bool, stopping: bool = False) -> dict[str, float]:
         """The validation figures of this update: measured every ``validation.every``
-        updates and after the last one, NaN otherwise (so every row has the columns)."""
+        updates and after the last one, NaN otherwise (so every row has the columns).
+
+        ``stopping`` (a stop request: SIGTERM, Ctrl-C) skips it, so the checkpoint is
+        written at once, within a container's stop grace period.
+        """
         if self.validator is None:
             return {}
-        if last or self.state.update % self.config.validation.every == 0:
+        if not stopping and (last or self.state.update % self.config.validation.every == 0):
             return self.validator(self.state.model)
         return dict.fromkeys(self.validator.figure_names(), math.nan)
 
