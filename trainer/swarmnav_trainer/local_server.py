@@ -84,10 +84,7 @@ class LocalServer:
         port = int(self.address.rsplit(":", 1)[1])
         self.process = self._start(port)
         self.restarts += 1
-        address = self._wait_ready()
-        if address != self.address:  # cannot happen with a fixed port; a guard for the clients' sake
-            self.stop()
-            raise RuntimeError(f"local swarmnav-server came back on {address}, not {self.address}")
+        self._wait_ready()  # the same address: the port is fixed
         return code
 
     def stop(self, timeout_s: float = 10.0) -> None:
