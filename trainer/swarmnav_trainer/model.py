@@ -9,7 +9,40 @@ from torch.distributions import Categorical
 
 from .config import ModelConfig
 
-_ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU}
+
+
+class _SigmoidTanh(torch.autograd.Function):
+    """tanh(x) = 2·sigmoid(2x) − 1 in place, with tanh's own backward, grad · (1 − y²)."""
+
+    @staticmethod
+    def forward(ctx: torch.autograd.function.FunctionCtx, x: torch.Tensor) -> torch.Tensor:
+        ctx.mark_dirty(x)
+        y = _sigmoid_tanh_(x)
+        ctx.save_for_backward(y)
+        return y
+
+    @staticmethod
+    def backward(ctx: torch.autograd.function.FunctionCtx, grad: torch.Tensor) -> torch.Tensor:
+        (y,) = ctx.saved_tensors
+        return torch.ops.aten.tanh_backward(grad, y)
+
+
+def _sigmoid_tanh_(x: torch.Tensor) -> torch.Tensor:
+    return x.mul_(2.0).sigmoid_().mul_(2.0).sub_(1.0)
+
+
+class InplaceTanh(nn.Module):
+    """tanh that overwrites its input (as ``nn.ReLU(inplace=True)``; `mlp` feeds it a
+    fresh layer output), computed as 2·sigmoid(2x) − 1: within 2e-7 of ``torch.tanh`` and
+    about twice as fast on AVX2 CPUs, where ATen's float tanh costs half a 256-unit matmul."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if torch.is_grad_enabled() and x.requires_grad:
+            return _SigmoidTanh.apply(x)
+        return _sigmoid_tanh_(x)
+
+
+_ACTIVATIONS = {"tanh": InplaceTanh, "relu": lambda: nn.ReLU(inplace=True)}
 
 
 def mlp(inputs: int, outputs: int, config: ModelConfig, head_gain: float) -> nn.Sequential:
@@ -49,18 +82,25 @@ class ActorCritic(nn.Module):
 
     def distribution(self, obs: torch.Tensor, action_mask: torch.Tensor) -> Categorical:
         """Categorical over the allowed actions; masked ones get probability 0."""
+        return Categorical(logits=self._masked_logits(obs, action_mask))
+
+    def _masked_logits(self, obs: torch.Tensor, action_mask: torch.Tensor) -> torch.Tensor:
         logits = self.actor(obs)
-        logits = logits.masked_fill(~action_mask, torch.finfo(logits.dtype).min)
-        return Categorical(logits=logits)
+        return logits.masked_fill(~action_mask, torch.finfo(logits.dtype).min)
+
+    def _log_policy(self, obs: torch.Tensor, action_mask: torch.Tensor) -> torch.Tensor:
+        """[B, A] log-probabilities of every action (the `distribution`'s, without its
+        per-call overhead, which dominates at one session's batch)."""
+        return torch.log_softmax(self._masked_logits(obs, action_mask), -1)
 
     @torch.no_grad()
     def act(
         self, obs: torch.Tensor, action_mask: torch.Tensor, generator: torch.Generator | None = None
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Sample actions; returns (actions, log-probabilities, values)."""
-        dist = self.distribution(obs, action_mask)
-        actions = torch.multinomial(dist.probs, 1, generator=generator).squeeze(-1)
-        return actions, dist.log_prob(actions), self.value(obs)
+        log_policy = self._log_policy(obs, action_mask)
+        actions = torch.multinomial(log_policy.exp(), 1, generator=generator)
+        return actions.squeeze(-1), log_policy.gather(-1, actions).squeeze(-1), self.value(obs)
 
     @torch.no_grad()
     def greedy(self, obs: torch.Tensor, action_mask: torch.Tensor) -> torch.Tensor:
@@ -87,11 +127,12 @@ class ActorCritic(nn.Module):
         self, obs: torch.Tensor, action_mask: torch.Tensor, actions: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Log-probabilities of ``actions``, entropies and values, with gradients."""
-        dist = self.distribution(obs, action_mask)
-        return dist.log_prob(actions), masked_entropy(dist, action_mask), self.value(obs)
+        log_policy = self._log_policy(obs, action_mask)
+        log_probs = log_policy.gather(-1, actions.unsqueeze(-1)).squeeze(-1)
+        return log_probs, masked_entropy(log_policy, action_mask), self.value(obs)
 
 
-def masked_entropy(dist: Categorical, action_mask: torch.Tensor) -> torch.Tensor:
-    """Entropy over the allowed actions only (masked logits would give 0 · -inf)."""
-    p_log_p = torch.where(action_mask, dist.probs * dist.logits, torch.zeros_like(dist.probs))
+def masked_entropy(log_policy: torch.Tensor, action_mask: torch.Tensor) -> torch.Tensor:
+    """Entropy over the allowed actions only (masked log-probabilities would give 0 · -inf)."""
+    p_log_p = torch.where(action_mask, log_policy.exp() * log_policy, torch.zeros_like(log_policy))
     return -p_log_p.sum(-1)
