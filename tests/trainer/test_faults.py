@@ -27,9 +27,8 @@ from swarmnav_trainer import train as train_module
 from swarmnav_trainer.checkpoint import read_checkpoint
 from swarmnav_trainer.cli import train as train_cli
 from swarmnav_trainer.config import ConfigError, TrainConfig
-from swarmnav_trainer.reporting import PROGRESS_NAME, read_progress
 from swarmnav_trainer.train import CHECKPOINT_NAME, session_seed, train
-from trainer_configs import tiny_config
+from trainer_configs import logged_updates, rows_done, tiny_config
 from waiting import wait_until
 
 HOST = "127.0.0.1"
@@ -119,13 +118,6 @@ def restartable_server(tmp_path: Path) -> Iterator[RestartableServer]:
     server.stop()
 
 
-def rows_done(run_dir: Path) -> int:
-    try:
-        return len((run_dir / PROGRESS_NAME).read_text(encoding="utf-8").splitlines()) - 1
-    except FileNotFoundError:
-        return 0
-
-
 def in_background(work: Callable[[], None]) -> Callable[[], None]:
     """Run ``work`` in a thread; the returned join re-raises what it raised."""
     failures: list[BaseException] = []
@@ -181,7 +173,7 @@ def test_a_run_survives_two_server_kills(restartable_server, tmp_path, capsys):
     join()
     assert server.starts == 3
     assert result.updates == updates and result.agent_steps == updates * UPDATE_STEPS  # no partial rollout
-    assert [row["update"] for row in read_progress(run_dir / PROGRESS_NAME)] == list(range(1, updates + 1))
+    assert logged_updates(run_dir) == list(range(1, updates + 1))
     saved = read_checkpoint(run_dir / CHECKPOINT_NAME)
     assert saved["update"] == updates and [row["update"] for row in saved["progress"]] == list(
         range(1, updates + 1)
@@ -212,7 +204,7 @@ def test_a_run_survives_a_hung_server(restartable_server, tmp_path, capsys):
     join()
     assert server.starts == 1
     assert result.updates == updates and result.agent_steps == updates * UPDATE_STEPS
-    assert [row["update"] for row in read_progress(run_dir / PROGRESS_NAME)] == list(range(1, updates + 1))
+    assert logged_updates(run_dir) == list(range(1, updates + 1))
     err = capsys.readouterr().err
     assert f"swarmnav-train: {server.address} unavailable (DEADLINE_EXCEEDED: " in err, err
     assert f"swarmnav-train: {server.address} reconnected after " in err, err
@@ -316,7 +308,7 @@ def resume_and_check(server_address: str, run_dir: Path, config_path: Path, upda
     assert train_cli.main([*train_args(server_address, run_dir, config_path), "--resume"]) == 0
     saved = read_checkpoint(run_dir / CHECKPOINT_NAME)
     assert saved["update"] == updates and saved["agent_steps"] == updates * UPDATE_STEPS
-    assert [row["update"] for row in read_progress(run_dir / PROGRESS_NAME)] == list(range(1, updates + 1))
+    assert logged_updates(run_dir) == list(range(1, updates + 1))
     assert not list(run_dir.glob("*.tmp")), "the killed save's temporary file was left behind"
 
 

@@ -15,9 +15,8 @@ from pathlib import Path
 import pytest
 from swarmnav import Client
 from swarmnav_trainer.local_server import LocalServer
-from swarmnav_trainer.reporting import PROGRESS_NAME, read_progress
 from swarmnav_trainer.train import train
-from trainer_configs import tiny_config
+from trainer_configs import logged_updates, rows_done, tiny_config
 from waiting import wait_until
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
@@ -125,7 +124,7 @@ def test_a_run_on_the_local_server_survives_its_death(tmp_path, capsys):
     run_dir, updates, killed = tmp_path / "run", 10, []
 
     def kill_the_server() -> None:
-        assert wait_until(lambda: len(read_rows(run_dir)) >= 3, 120, 0.005), "no update 3"
+        assert wait_until(lambda: rows_done(run_dir) >= 3, 120, 0.005), "no update 3"
         (pid,) = server_children()
         os.kill(pid, signal.SIGKILL)
         killed.append(pid)
@@ -136,15 +135,10 @@ def test_a_run_on_the_local_server_survives_its_death(tmp_path, capsys):
     killer.join(30)
     assert killed, "the server was never killed"
     assert result.updates == updates
-    assert [row["update"] for row in read_progress(run_dir / PROGRESS_NAME)] == list(range(1, updates + 1))
+    assert logged_updates(run_dir) == list(range(1, updates + 1))
     err = capsys.readouterr().err
     assert "the local server exited with code -9; restarted it (restart 1)" in err, err
     assert " reconnected after " in err, err
     assert server_children() == []  # stopped with the run
 
 
-def read_rows(run_dir: Path) -> list[str]:
-    try:
-        return (run_dir / PROGRESS_NAME).read_text(encoding="utf-8").splitlines()[1:]
-    except FileNotFoundError:
-        return []

@@ -19,7 +19,7 @@ from swarmnav_trainer.model import ActorCritic
 from swarmnav_trainer.policies import CheckpointPolicy
 from swarmnav_trainer.reporting import PROGRESS_NAME, read_progress
 from swarmnav_trainer.train import BEST_NAME, CHECKPOINT_NAME, make_validator, train
-from swarmnav_trainer.validation import SCORE, Validator
+from swarmnav_trainer.validation import EDP, SCORE, Validator, is_better
 from trainer_configs import tiny_config
 
 
@@ -38,22 +38,45 @@ def untrained_model(config: TrainConfig) -> ActorCritic:
     return ActorCritic(size, 6, config.model)
 
 
-def test_scores_are_the_greedy_protocol_with_unfinished_trials_counted_as_failures():
-    config = validated(scenarios={"group_swap": 6}, trials=40, max_steps=60)
+@pytest.mark.parametrize(("scenario", "a0_prior", "arrivals"), [
+    ("group_swap", 0.0, False),  # untrained, 60 steps: some trials end, in collisions
+    ("basic", 20.0, True),  # a0 first: agents arrive
+])  # fmt: skip
+def test_scores_are_the_greedy_protocol_with_unfinished_trials_counted_as_failures(scenario, a0_prior, arrivals):
+    config = validated(scenarios={scenario: 6}, trials=40, max_steps=60)
+    config.model.a0_prior = a0_prior
     model = untrained_model(config)
     figures = Validator(config, WorldConfig())(model)
     v = config.validation
     policy = CheckpointPolicy(model, config.model.frame_stack, 0.0, v.seed)
     result = evaluate(
-        policy, resolve_scenario("group_swap"), 6, v.trials, WorldConfig(), v.worlds, v.seed, v.max_steps,
+        policy, resolve_scenario(scenario), 6, v.trials, WorldConfig(), v.worlds, v.seed, v.max_steps,
         policy.trials_ended,
     )  # fmt: skip
     outcomes = result.trials["outcome"]
+    prefix = f"validation/{scenario}"
     assert 0 < len(outcomes) < v.trials  # 60 steps end few trials: the rest count as failures
-    assert figures["validation/group_swap/success_rate"] == np.sum(outcomes == Outcome.ARRIVED) / v.trials
-    assert figures["validation/group_swap/unfinished_rate"] == (v.trials - len(outcomes)) / v.trials
-    assert figures[SCORE] == figures["validation/group_swap/success_rate"]
+    assert figures[f"{prefix}/success_rate"] == np.sum(outcomes == Outcome.ARRIVED) / v.trials
+    assert figures[f"{prefix}/unfinished_rate"] == (v.trials - len(outcomes)) / v.trials
+    assert figures[SCORE] == figures[f"{prefix}/success_rate"]
+    arrived = result.trials[outcomes == Outcome.ARRIVED]
+    assert (len(arrived) > 0) == arrivals
+    edp = (arrived["travelled"] - arrived["shortest_length"]) / arrived["shortest_length"]
+    expected = edp.mean() if arrivals else math.nan  # no arrival: no EDP
+    assert figures[f"{prefix}/edp_mean"] == pytest.approx(expected, nan_ok=True)
+    assert figures[EDP] == pytest.approx(expected, nan_ok=True)
     assert set(figures) == set(Validator(config, WorldConfig()).figure_names())
+
+
+def test_a_higher_score_wins_and_ties_go_to_the_lower_edp():
+    assert is_better(0.9, 2.0, best_score=0.8, best_edp=0.1)
+    assert not is_better(0.8, 0.01, best_score=0.9, best_edp=2.0)
+    assert is_better(1.0, 0.05, best_score=1.0, best_edp=0.06)  # saturated: less detour wins
+    assert not is_better(1.0, 0.06, best_score=1.0, best_edp=0.06)  # an exact tie keeps the first
+    assert is_better(1.0, 0.5, best_score=1.0, best_edp=math.nan)  # a NaN EDP (no arrival) ties last
+    assert not is_better(0.0, math.nan, best_score=0.0, best_edp=math.nan)
+    assert not is_better(math.nan, 0.0, best_score=-1.0, best_edp=math.nan)  # not validated this update
+    assert is_better(0.0, math.nan, best_score=-1.0, best_edp=math.nan)  # the first validation
 
 
 def test_best_pt_is_the_checkpoint_with_the_highest_validation_score(server_address, tmp_path):
@@ -65,12 +88,18 @@ def test_best_pt_is_the_checkpoint_with_the_highest_validation_score(server_addr
     swap = [r["validation/group_swap/success_rate"] for r in rows if r["update"] in (3, 6, 7)]
     assert not any(math.isnan(x) for x in swap)
     best = read_checkpoint(tmp_path / BEST_NAME)
-    scores = {int(r["update"]): r[SCORE] for r in rows if not math.isnan(r[SCORE])}
-    first_best = min(u for u, s in scores.items() if s == max(scores.values()))
-    assert best["update"] == first_best and best["best_validation_score"] == max(scores.values())
+    validations = [(int(r["update"]), r[SCORE], r[EDP]) for r in rows if not math.isnan(r[SCORE])]
+    best_update, best_score, best_edp = validations[0]
+    for update, score, edp in validations[1:]:
+        if is_better(score, edp, best_score, best_edp):
+            best_update, best_score, best_edp = update, score, edp
+    assert best["update"] == best_update and best["best_validation_score"] == best_score
+    assert best["best_validation_edp"] == pytest.approx(best_edp, nan_ok=True)
     # the saved model scores what the run logged for it
     model, config = load_model(best)
-    assert make_validator(config)(model)[SCORE] == pytest.approx(scores[first_best])
+    figures = make_validator(config)(model)
+    assert figures[SCORE] == pytest.approx(best_score)
+    assert figures[EDP] == pytest.approx(best_edp, nan_ok=True)
 
 
 def test_a_stop_request_skips_the_validation_so_the_checkpoint_is_written_at_once(server_address, tmp_path):

@@ -1,8 +1,11 @@
-"""Configs shared by the trainer tests."""
+"""Configs and helpers shared by the trainer tests."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from swarmnav_trainer.config import TrainConfig
+from swarmnav_trainer.reporting import PROGRESS_NAME, read_progress
 
 
 def tiny_config(**run) -> TrainConfig:
@@ -28,3 +31,16 @@ def tiny_config(**run) -> TrainConfig:
             "run": {"total_steps": 40 * 512, "checkpoint_every": 10, **run},
         }
     )
+
+
+def rows_done(run_dir: Path) -> int:
+    """Updates a run has logged to ``progress.csv`` so far (0 before the file exists)."""
+    try:
+        return len((run_dir / PROGRESS_NAME).read_text(encoding="utf-8").splitlines()) - 1
+    except FileNotFoundError:
+        return 0
+
+
+def logged_updates(run_dir: Path) -> list[int]:
+    """The update number of each ``progress.csv`` row, in order."""
+    return [row["update"] for row in read_progress(run_dir / PROGRESS_NAME)]

@@ -10,7 +10,6 @@ from torch.distributions import Categorical
 from .config import ModelConfig
 
 
-
 class _SigmoidTanh(torch.autograd.Function):
     """tanh(x) = 2·sigmoid(2x) − 1 in place, with tanh's own backward, grad · (1 − y²)."""
 

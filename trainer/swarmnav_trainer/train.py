@@ -38,7 +38,7 @@ from .model import ActorCritic
 from .ppo import ppo_update
 from .reporting import Reporter, trial_metrics
 from .rollout import Collector, CollectStats, Rollout, StepError
-from .validation import SCORE, Validator
+from .validation import EDP, SCORE, Validator, is_better
 
 CHECKPOINT_NAME = "checkpoint.pt"
 CONFIG_NAME = "config.yaml"
@@ -199,6 +199,7 @@ class TrainingLoop:
         history = payload.get("progress", []) if payload is not None else []
         self.best_success_rate = payload.get("best_success_rate", -1.0) if payload is not None else -1.0
         self.best_score = payload.get("best_validation_score", -1.0) if payload is not None else -1.0
+        self.best_edp = payload.get("best_validation_edp", math.nan) if payload is not None else math.nan
         self.reporter = Reporter(run_dir, config.run.total_steps, self.state.agent_steps, progress, history)
         self.faults = 0  # rollouts dropped because a session was lost
         self.should_stop: Callable[[], bool] = lambda: False
@@ -360,12 +361,13 @@ class TrainingLoop:
         return dict.fromkeys(self.validator.figure_names(), math.nan)
 
     def keep_best(self, figures: dict[str, float]) -> None:
-        """Save ``best.pt`` when the validation score is the highest yet; without
-        validation, when the success rate over the last 50 updates is."""
+        """Save ``best.pt`` when the validation score is the highest yet (ties: the lower
+        validation EDP); without validation, when the success rate over the last 50
+        updates is."""
         if self.validator is not None:
-            score = figures[SCORE]
-            if score > self.best_score:  # False for NaN: not validated this update
-                self.best_score = score
+            score, edp = figures[SCORE], figures[EDP]
+            if is_better(score, edp, self.best_score, self.best_edp):  # False for NaN: not validated
+                self.best_score, self.best_edp = score, edp
                 save_checkpoint(self.run_dir / BEST_NAME, self.state, self.config, self._extra())
             return
         success = figures["charts/success_rate"]
@@ -379,6 +381,7 @@ class TrainingLoop:
             "progress": self.reporter.history,
             "best_success_rate": self.best_success_rate,
             "best_validation_score": self.best_score,
+            "best_validation_edp": self.best_edp,
         }
 
     def save(self) -> None:

@@ -8,13 +8,14 @@ scores each checkpoint the way the tables will, and the trainer keeps the best o
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
 from swarmnav_server.cli.scenarios import resolve_scenario
 from swarmnav_server.sim.config import WorldConfig
-from swarmnav_server.sim.metrics import Outcome
+from swarmnav_server.sim.metrics import Outcome, extra_distance
 from swarmnav_server.sim.scenario import Scenario
 
 from .config import ConfigError, TrainConfig
@@ -22,7 +23,23 @@ from .model import ActorCritic
 from .policies import CheckpointPolicy, LoadedPolicy, evaluate_policy
 
 SCORE = "validation/score"
-TARGET_FIGURES = ("success_rate", "collision_rate", "unfinished_rate")  # per scenario
+EDP = "validation/edp"  # the mean over scenarios of each one's EDP mean: breaks ties of SCORE
+TARGET_FIGURES = ("success_rate", "collision_rate", "unfinished_rate", "edp_mean")  # per scenario
+
+
+def is_better(score: float, edp: float, best_score: float, best_edp: float) -> bool:
+    """Whether a validation (``score``, ``edp``) beats the best so far: a higher score, or
+    the same score with less detour (as when every trial arrives, in a world with the
+    safety masks). NaN never beats; a NaN EDP (no arrival) ties last."""
+    if math.isnan(score):
+        return False
+    if score != best_score:
+        return score > best_score
+    return _edp_key(edp) < _edp_key(best_edp)
+
+
+def _edp_key(edp: float) -> float:
+    return math.inf if math.isnan(edp) else edp
 
 
 @dataclass(frozen=True)
@@ -39,7 +56,8 @@ class Validator:
 
     Figures, per scenario label S: ``validation/S/success_rate``, ``collision_rate`` and
     ``unfinished_rate`` (trials still running after ``max_steps``), all over the
-    ``trials`` asked for; and ``validation/score``, the mean success rate.
+    ``trials`` asked for, and ``edp_mean`` over the arrived ones (NaN if none);
+    ``validation/score``, the mean success rate, and ``validation/edp``, the mean EDP.
     """
 
     def __init__(self, config: TrainConfig, world_config: WorldConfig) -> None:
@@ -55,7 +73,7 @@ class Validator:
             self.targets.append(ValidationTarget(label, scenario, agents))
 
     def figure_names(self) -> list[str]:
-        names = [SCORE]
+        names = [SCORE, EDP]
         for target in self.targets:
             names += [f"validation/{target.label}/{k}" for k in TARGET_FIGURES]
         return names
@@ -63,7 +81,7 @@ class Validator:
     def __call__(self, model: ActorCritic) -> dict[str, float]:
         s = self.settings
         figures: dict[str, float] = {}
-        successes = []
+        successes, edps = [], []
         start = partial(CheckpointPolicy, model, self.frame_stack, temperature=0.0, seed=s.seed)
         greedy = LoadedPolicy("validation", start, self.world_config, progress=[])
         for target in self.targets:
@@ -77,6 +95,11 @@ class Validator:
             figures[f"{prefix}/success_rate"] = success
             figures[f"{prefix}/collision_rate"] = float(np.sum(collided)) / s.trials
             figures[f"{prefix}/unfinished_rate"] = (s.trials - len(outcomes)) / s.trials
+            arrived = result.trials[outcomes == Outcome.ARRIVED]
+            edp = float(extra_distance(arrived).mean()) if len(arrived) else math.nan
+            figures[f"{prefix}/edp_mean"] = edp
             successes.append(success)
+            edps.append(edp)
         figures[SCORE] = float(np.mean(successes))
+        figures[EDP] = float(np.mean(edps))  # NaN if any scenario had no arrival
         return figures

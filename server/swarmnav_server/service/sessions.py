@@ -23,7 +23,7 @@ import numpy as np
 from swarmnav.v1 import simulator_pb2 as pb
 
 from ..sim.spawning import SpawnError
-from ..sim.world import StepBatch, World
+from ..sim.world import MASKED_BY_LAST_STEP, StepBatch, World
 from .convert import (
     ActionDecoder,
     BatchEncoder,
@@ -146,7 +146,7 @@ class Session:
         """Why the mask of the last batch rules ``action`` out for decision row ``row``
         (every agent decides at every step, so the row is the world's agent index)."""
         world = self._world
-        return world.mask_reason(row, action) if world is not None else "the action mask of the last step"
+        return world.mask_reason(row, action) if world is not None else MASKED_BY_LAST_STEP
 
     def _remember(self, batch: StepBatch) -> None:
         """The ids and mask the next actions must match (usually the same arrays again)."""

@@ -62,6 +62,7 @@ _TIMEOUT = np.int8(Outcome.TIMEOUT)
 _POOLED_SLOTS = 16  # re-initialisations of at most this many agents of a world use the pools
 _MAX_REFILLS = 4  # pool refills one such call may make before the general path takes over
 INVALID_ACTIONS, REPLAN = -1, -2  # `_step_kernel` codes: it changed nothing
+MASKED_BY_LAST_STEP = "the action mask of the last step"  # `World.mask_reason` when no option names it
 NOT_RESTARTED = -1  # `_step_kernel` status: the ended trials wait for the caller
 _MAX_POOL_THREADS = 15  # helper threads shared by every World that steps its worlds in parallel
 _pool: ThreadPoolExecutor | None = None
@@ -787,7 +788,7 @@ class World:
             return "the move could end in contact with another agent (mask_contact_moves)"
         if self.config.mask_blocked_moves and action in (FORWARD, BACKWARD):
             return "the move would hit a static obstacle (mask_blocked_moves)"
-        return "the action mask of the last step"
+        return MASKED_BY_LAST_STEP
 
     def _update_mask(self) -> np.ndarray:
         """The action mask for the agents' current poses (a new read-only array when
