@@ -46,6 +46,7 @@ def test_the_default_run_validates_on_no_test_scenario_but_its_training_one():
 
 @pytest.mark.parametrize(("checkpoint", "config"), [
     ("basic-hybrid-4fc.pt", "basic.yaml"), ("basic-pure-rl-4fc.pt", "pure_rl.yaml"),
+    ("basic-hybrid-masked-4fc.pt", "basic_masked.yaml"),
 ])  # fmt: skip
 def test_each_committed_checkpoint_was_trained_with_its_config(checkpoint, config):
     from swarmnav_trainer.checkpoint import read_checkpoint
@@ -61,6 +62,16 @@ def test_pure_rl_is_the_default_run_with_a0_masked():
                if basic[section][key] != pure[section][key]}  # fmt: skip
     assert changed == {("run", "method"), ("run", "total_steps")}
     assert (pure["run"]["method"], pure["run"]["total_steps"]) == ("pure_rl", 8_000_000)
+
+
+def test_the_masked_run_is_the_default_run_with_both_masks_cut_to_30_minutes():
+    basic, masked = (load_config(ROOT / "configs" / name).to_dict() for name in ("basic.yaml", "basic_masked.yaml"))
+    changed = {(section, key) for section in basic for key in basic[section]
+               if basic[section][key] != masked[section][key]}  # fmt: skip
+    assert changed == {("env", "world"), ("ppo", "epochs"), ("run", "total_steps")}
+    masks = {"mask_blocked_moves": True, "mask_contact_moves": True}
+    assert masked["env"]["world"] == {**basic["env"]["world"], **masks}
+    assert (masked["ppo"]["epochs"], masked["run"]["total_steps"]) == (3, 10_500_000)
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("*.yaml")), ids=lambda p: p.name)
