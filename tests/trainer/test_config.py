@@ -65,7 +65,8 @@ def test_pure_rl_is_the_default_run_with_a0_masked():
 
 
 def test_the_masked_run_is_the_default_run_with_both_masks_cut_to_30_minutes():
-    basic, masked = (load_config(ROOT / "configs" / name).to_dict() for name in ("basic.yaml", "basic_masked.yaml"))
+    names = ("basic.yaml", "basic_masked.yaml")
+    basic, masked = (load_config(ROOT / "configs" / name).to_dict() for name in names)
     changed = {(section, key) for section in basic for key in basic[section]
                if basic[section][key] != masked[section][key]}  # fmt: skip
     assert changed == {("env", "world"), ("ppo", "epochs"), ("run", "total_steps")}

@@ -42,7 +42,9 @@ def untrained_model(config: TrainConfig) -> ActorCritic:
     ("group_swap", 0.0, False),  # untrained, 60 steps: some trials end, in collisions
     ("basic", 20.0, True),  # a0 first: agents arrive
 ])  # fmt: skip
-def test_scores_are_the_greedy_protocol_with_unfinished_trials_counted_as_failures(scenario, a0_prior, arrivals):
+def test_scores_are_the_greedy_protocol_with_unfinished_trials_counted_as_failures(
+    scenario, a0_prior, arrivals
+):
     config = validated(scenarios={scenario: 6}, trials=40, max_steps=60)
     config.model.a0_prior = a0_prior
     model = untrained_model(config)
