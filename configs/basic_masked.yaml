@@ -5,7 +5,8 @@
 # to arrive sooner; 3 epochs over 10.5 M agent-steps instead of 4 over 14 M. Neither mask
 # is in the paper. Its policy is meant to be evaluated with both masks on (its world
 # config has them). Every validation of its run scored 1.000, so best.pt is picked by the
-# lower validation EDP (README, Results).
+# lower validation EDP. It meets the paper's tables but random_obstacle's, where its agents
+# jam (README, Results).
 env:
   scenario: basic
   agents: 80
