@@ -32,7 +32,7 @@ def _sigmoid_tanh_(x: torch.Tensor) -> torch.Tensor:
 
 class InplaceTanh(nn.Module):
     """tanh that overwrites its input (as ``nn.ReLU(inplace=True)``; `mlp` feeds it a
-    fresh layer output), computed as 2·sigmoid(2x) − 1: within 2e-7 of ``torch.tanh`` and
+    fresh layer output), computed as 2·sigmoid(2x) − 1: within 2.5e-7 of ``torch.tanh`` and
     about twice as fast on AVX2 CPUs, where ATen's float tanh costs half a 256-unit matmul."""
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
