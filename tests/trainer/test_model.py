@@ -34,7 +34,7 @@ def test_it_passes_gradcheck_in_double():
     assert torch.autograd.gradcheck(lambda t: InplaceTanh()(t * 1.0), (x,))
 
 
-def test_it_overwrites_its_input_only_without_gradients():
+def test_it_overwrites_its_input_and_autograd_records_that():
     x = torch.randn(5)
     out = InplaceTanh()(x)
     assert out.data_ptr() == x.data_ptr()

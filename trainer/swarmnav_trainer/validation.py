@@ -15,7 +15,7 @@ from functools import partial
 import numpy as np
 from swarmnav_server.cli.scenarios import resolve_scenario
 from swarmnav_server.sim.config import WorldConfig
-from swarmnav_server.sim.metrics import Outcome, extra_distance
+from swarmnav_server.sim.metrics import Outcome, summarize
 from swarmnav_server.sim.scenario import Scenario
 
 from .config import ConfigError, TrainConfig
@@ -95,8 +95,7 @@ class Validator:
             figures[f"{prefix}/success_rate"] = success
             figures[f"{prefix}/collision_rate"] = float(np.sum(collided)) / s.trials
             figures[f"{prefix}/unfinished_rate"] = (s.trials - len(outcomes)) / s.trials
-            arrived = result.trials[outcomes == Outcome.ARRIVED]
-            edp = float(extra_distance(arrived).mean()) if len(arrived) else math.nan
+            edp = summarize(result.trials).edp_mean  # over the arrived trials; NaN if none
             figures[f"{prefix}/edp_mean"] = edp
             successes.append(success)
             edps.append(edp)
