@@ -357,7 +357,8 @@ RESET_FIELDS = {
     **{f"config.{name}": DOUBLES for name in (
         "agent_radius", "speed", "turn_rate", "safe_distance", "arrival_radius", "ray_range",
         "nav_margin", "min_trip_length")},
-    **{f"config.rewards.{term}": DOUBLES for term in ("navigation", "collision", "arrival", "step")},
+    **{f"config.rewards.{term}": DOUBLES
+       for term in ("navigation", "collision", "arrival", "step", "crowding")},  # fmt: skip
     "config.max_trial_steps": UINT32,
     "config.ray_count": st.one_of(UINT32, st.integers(1, 400)),
     "config.turn_unit": ENUMS,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import grpc
@@ -14,7 +15,7 @@ from swarmnav.v1 import simulator_pb2 as pb
 from swarmnav.v1 import tensor_pb2
 from swarmnav_server.service import convert
 from swarmnav_server.service.convert import Limits, RequestError
-from swarmnav_server.sim.config import WorldConfig
+from swarmnav_server.sim.config import RewardConfig, WorldConfig
 from swarmnav_server.sim.metrics import TRIAL_DTYPE
 from swarmnav_server.sim.observation import observation_layout
 from swarmnav_server.sim.scenario import builtin_scenarios
@@ -46,8 +47,9 @@ def test_default_config_round_trips_with_every_field_set():
         assert message.HasField(name), name
     assert message.turn_unit == pb.TURN_UNIT_DEGREES
     assert message.observation == pb.OBSERVATION_PRESET_DEFAULT
-    for term in ("navigation", "collision", "arrival", "step"):
+    for term in convert._REWARD_TERMS:
         assert message.rewards.HasField(term)
+    assert set(convert._REWARD_TERMS) == {f.name for f in dataclasses.fields(RewardConfig)}
     back = convert.world_config_from_proto(message, WorldConfig())
     assert back.replace(safe_distance=None) == WorldConfig()
     assert back.collision_distance == WorldConfig().collision_distance

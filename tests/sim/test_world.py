@@ -102,6 +102,27 @@ def test_reward_terms_are_configurable(basic):
     np.testing.assert_allclose(batch.rewards, [0.25, -0.25])
 
 
+def test_crowding_term_applies_within_d_safe_plus_two_moves(basic):
+    # d_safe 2 + 2 x speed 1 = 4, centre to centre, after the step's moves.
+    world, _ = make(basic, 4, rewards={"crowding": -0.01, "step": 0.0, "navigation": 0.0})
+    world.place(0, (0.0, 0.0), (0.0, 50.0), heading=np.pi / 2)
+    world.place(1, (3.9, 0.0), (3.9, 50.0), heading=np.pi / 2)  # 3.9 from agent 0
+    world.place(2, (40.0, 0.0), (40.0, 50.0), heading=np.pi / 2)
+    world.place(3, (44.1, 0.0), (44.1, 50.0), heading=np.pi / 2)  # 4.1 from agent 2
+    batch = world.step(np.full(4, STAY))
+    np.testing.assert_allclose(batch.rewards, [-0.01, -0.01, 0.0, 0.0])
+    batch = world.step(np.array([STAY, STAY, STAY, BACKWARD]))  # agent 3 has not moved closer
+    np.testing.assert_allclose(batch.rewards, [-0.01, -0.01, 0.0, 0.0])
+
+
+def test_crowding_term_is_off_by_default(basic):
+    world, _ = make(basic, 2)
+    world.place(0, (0.0, 0.0), (0.0, 50.0))
+    world.place(1, (2.5, 0.0), (2.5, 50.0))
+    batch = world.step(np.full(2, STAY))
+    np.testing.assert_allclose(batch.rewards, [REWARDS.step] * 2)
+
+
 def test_pure_rl_masks_a0(basic):
     world, batch = make(basic, 3, mask_a0=True)
     assert not batch.action_mask[:, NAVIGATE].any() and batch.action_mask[:, 1:].all()

@@ -13,7 +13,8 @@ reset); each accepted key overrides one setting from the next reset on
   ``nav_margin``, ``min_trip_length``; ``mask_a0``: 1 = pure RL, 0 = hybrid;
   ``mask_blocked_moves``: 1 masks a2 / a5 where they would hit a static obstacle;
   ``mask_contact_moves``: 1 masks a0 / a2 / a5 where they could end in contact with an agent;
-- ``reward_navigation``, ``reward_collision``, ``reward_arrival``, ``reward_step``.
+- ``reward_navigation``, ``reward_collision``, ``reward_arrival``, ``reward_step``,
+  ``reward_crowding``.
 
 ``ray_count`` and the observation preset are not parameters: they change the
 observation's shape, which ML-Agents fixes when the behavior first appears.

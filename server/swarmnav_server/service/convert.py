@@ -60,7 +60,7 @@ _SCALAR_CONFIG_FIELDS = (
     "ray_count", "ray_range", "mask_a0", "nav_margin", "min_trip_length", "mask_blocked_moves",
     "mask_contact_moves",
 )  # fmt: skip
-_REWARD_TERMS = ("navigation", "collision", "arrival", "step")
+_REWARD_TERMS = ("navigation", "collision", "arrival", "step", "crowding")
 # Serialized bytes per agent besides its observations: id, reward, mask, seen count,
 # and, when its trial ends, reward, outcome, interrupted and a TrialRecord.
 _BYTES_PER_AGENT = 4 + 4 + 6 + 4 + 4 + 2 + 2 + 100

@@ -31,6 +31,7 @@ class RewardConfig:
     collision: float = -0.5  # r_negative: the agent's trial ended in a collision
     arrival: float = 1.0  # r_positive: the agent reached its goal
     step: float = -0.0001  # r_penalty: every step
+    crowding: float = 0.0  # not in the paper: every step the agent ends within d_safe + 2 v0 of another
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,9 @@ One `step` applies every agent's action, then, in this order (paper §3.2, §4.1
    earlier pieces lie on the navmesh path, which keeps clear of obstacles);
 3. arrival: centre within ``arrival_radius`` of the goal, and no collision → ARRIVED;
 4. timeout: the trial reached T steps without ending otherwise → TIMEOUT (interrupted);
-5. rewards: the step penalty, r0 for choosing a0, the arrival or collision term;
+5. rewards: the step penalty, r0 for choosing a0, the arrival or collision term, and
+   the crowding term (off by default) for an agent whose centre ends the step within
+   d_safe + 2 v0 of another agent's, close enough that one move of each could touch;
 6. every agent whose trial ended is observed once more (its final observation), its
    trial record is written, and it is re-initialised at once with a fresh start, goal
    and path; then every agent is observed;
@@ -157,8 +159,8 @@ def _advance(
 ) -> int:
     """Steps 1-5 of the module docstring for every agent (compiled); returns trials ended.
 
-    ``params`` = speed, turn (rad), d_safe, r, arrival radius, then the reward terms
-    navigation, collision, arrival, step.
+    ``params`` = speed, turn (rad), d_safe, r, arrival radius, the reward terms
+    navigation, collision, arrival, step, crowding, then the crowding distance.
     """
     total = headings.size
     flat_pos = positions.reshape(total, 2)
@@ -179,10 +181,16 @@ def _advance(
     hit_static = _static_contacts(
         previous, positions, params[3], segments, worlds, origins, cell_start, cell_segments, cell_size
     ).reshape(total)
-    return _settle(
+    ended = _settle(
         flat_pos, goals, actions, moved, hit_agent, hit_static, trial_steps, travelled, params[4],
         max_steps, params[5], params[6], params[7], params[8], rewards, outcomes,
     )  # fmt: skip
+    if params[9] != 0.0:
+        crowded = _agent_contacts(positions, params[10]).reshape(total)
+        for a in range(total):
+            if crowded[a]:
+                rewards[a] += params[9]
+    return ended
 
 
 @nb.njit(cache=True, nogil=True)
@@ -498,7 +506,8 @@ class World:
         rw = cfg.rewards
         self._advance_params = np.array([
             cfg.speed, cfg.turn_rate_radians, cfg.collision_distance, cfg.agent_radius,
-            cfg.arrival_radius, rw.navigation, rw.collision, rw.arrival, rw.step,
+            cfg.arrival_radius, rw.navigation, rw.collision, rw.arrival, rw.step, rw.crowding,
+            cfg.collision_distance + 2 * cfg.speed,
         ])  # fmt: skip
         self._ray_basis = ray_basis(cfg.ray_count)
         mask = np.ones((total, ACTION_COUNT), dtype=bool)

@@ -40,16 +40,18 @@ OBSERVATION_PRESET_DEFAULT: ObservationPreset
 OBSERVATION_PRESET_PAPER: ObservationPreset
 
 class RewardConfig(_message.Message):
-    __slots__ = ("navigation", "collision", "arrival", "step")
+    __slots__ = ("navigation", "collision", "arrival", "step", "crowding")
     NAVIGATION_FIELD_NUMBER: _ClassVar[int]
     COLLISION_FIELD_NUMBER: _ClassVar[int]
     ARRIVAL_FIELD_NUMBER: _ClassVar[int]
     STEP_FIELD_NUMBER: _ClassVar[int]
+    CROWDING_FIELD_NUMBER: _ClassVar[int]
     navigation: float
     collision: float
     arrival: float
     step: float
-    def __init__(self, navigation: _Optional[float] = ..., collision: _Optional[float] = ..., arrival: _Optional[float] = ..., step: _Optional[float] = ...) -> None: ...
+    crowding: float
+    def __init__(self, navigation: _Optional[float] = ..., collision: _Optional[float] = ..., arrival: _Optional[float] = ..., step: _Optional[float] = ..., crowding: _Optional[float] = ...) -> None: ...
 
 class WorldConfig(_message.Message):
     __slots__ = ("agent_radius", "speed", "turn_rate", "turn_unit", "max_trial_steps", "safe_distance", "arrival_radius", "ray_count", "ray_range", "observation", "mask_a0", "nav_margin", "min_trip_length", "rewards", "mask_blocked_moves", "mask_contact_moves")
