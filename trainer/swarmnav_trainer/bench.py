@@ -1,16 +1,26 @@
-"""`swarmnav-bench train`: trainer throughput (collection + learning) in agent-steps/s."""
+"""`swarmnav-bench train`: trainer throughput (collection + learning) in agent-steps/s;
+`swarmnav-bench model`: where a PPO update's time goes (matrix products, the update, `act`)."""
 
 from __future__ import annotations
 
 import copy
+import statistics
 import tempfile
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
+
+import torch
+from swarmnav_server.sim.config import WorldConfig
+from swarmnav_server.sim.kinematics import ACTION_COUNT
+from swarmnav_server.sim.observation import observation_size
 
 from .addresses import expand_addresses
 from .config import TrainConfig
+from .model import ActorCritic
+from .ppo import Batch, ppo_update
 from .reporting import PROGRESS_NAME, read_progress
-from .train import train
+from .train import make_state, train
 
 
 def measure_training(
@@ -69,4 +79,107 @@ def report(result: dict) -> str:
         f"  collection alone {result['collect_agent_steps_per_s']:,.0f} agent-steps/s, "
         f"learning alone {result['update_agent_steps_per_s']:,.0f}; collection takes "
         f"{result['collect_share']:.0%} of the time"
+    )
+
+
+def measure_model(config: TrainConfig, repeats: int = 3, act_rows: int | None = None) -> dict:
+    """Time the learner's pieces on random data of the config's shapes, in this process.
+
+    ``matmul``: fp32 products of a minibatch of hidden activations by a hidden layer's
+    weights; ``update``: one `ppo.ppo_update` over ``ppo.buffer_size`` random rows, with
+    the GFLOP of its matrix products counted from the layer shapes; ``act``:
+    `ActorCritic.act` on one session's rows (``act_rows``, default N x W), on the
+    process's threads and on one. Each figure is the median of its timed calls (``repeats``
+    updates, 20 x as many products, 100 x as many acts, after one untimed call); the
+    update's fastest call is kept too.
+    """
+    config = copy.deepcopy(config)
+    if config.run.torch_threads:
+        torch.set_num_threads(config.run.torch_threads)
+    inputs = observation_size(WorldConfig.from_dict(config.env.world)) * config.model.frame_stack
+    state = make_state(config, inputs, ACTION_COUNT)
+    hidden, batch_rows = config.model.hidden_units, config.ppo.batch_size
+    left, right = torch.randn(batch_rows, hidden), torch.randn(hidden, hidden)
+    matmul_s = statistics.median(_timings(lambda: torch.mm(left, right), repeats * 20))
+    batch = _random_batch(state.model, config.ppo.buffer_size, state.generator)
+    updates = _timings(
+        lambda: ppo_update(state.model, state.optimizer, batch, config.ppo, state.generator), repeats
+    )
+    update_s = statistics.median(updates)
+    update_gflop = _update_gflop(state.model, config.ppo.buffer_size, config.ppo.epochs)
+    rows = act_rows or config.env.agents * config.env.worlds
+    obs, mask = torch.randn(rows, inputs), torch.ones(rows, ACTION_COUNT, dtype=torch.bool)
+    act_s = statistics.median(_timings(lambda: state.model.act(obs, mask, state.generator), repeats * 100))
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        act_one_s = statistics.median(
+            _timings(lambda: state.model.act(obs, mask, state.generator), repeats * 100)
+        )
+    finally:
+        torch.set_num_threads(threads)
+    return {
+        "threads": threads,
+        "matmul_shape": [batch_rows, hidden, hidden],
+        "matmul_gflop_per_s": 2 * batch_rows * hidden * hidden / matmul_s / 1e9,
+        "update_seconds": update_s,
+        "update_seconds_fastest": min(updates),
+        "update_gflop": update_gflop,
+        "update_gflop_per_s": update_gflop / update_s,
+        "update_agent_steps_per_s": config.ppo.buffer_size / update_s,
+        "act_rows": rows,
+        "act_ms": act_s * 1e3,
+        "act_ms_one_thread": act_one_s * 1e3,
+        "buffer_size": config.ppo.buffer_size,
+        "batch_size": batch_rows,
+        "epochs": config.ppo.epochs,
+        "layers": config.model.layers,
+        "hidden_units": hidden,
+        "observation_size": inputs,
+    }
+
+
+def _timings(call: Callable[[], object], repeats: int) -> list[float]:
+    """Seconds of each of ``repeats`` timed calls, after one untimed call."""
+    call()
+    seconds = []
+    for _ in range(max(repeats, 1)):
+        started = time.perf_counter()
+        call()
+        seconds.append(time.perf_counter() - started)
+    return seconds
+
+
+def _random_batch(model: ActorCritic, rows: int, generator: torch.Generator) -> Batch:
+    obs = torch.randn(rows, model.observation_size, generator=generator)
+    mask = torch.ones(rows, model.action_count, dtype=torch.bool)
+    actions, log_probs, _ = model.act(obs, mask, generator)
+    return Batch(
+        obs, mask, actions, log_probs, torch.randn(rows, generator=generator),
+        torch.randn(rows, generator=generator),
+    )  # fmt: skip
+
+
+def _update_gflop(model: ActorCritic, rows: int, epochs: int) -> float:
+    """Matrix-product GFLOP of ``epochs`` passes over ``rows``: 2 per weight and row
+    forward, 4 backward (the input's gradient and the weight's), less the first layers'
+    input gradient, which autograd skips (observations need none)."""
+    weights = sum(p.numel() for name, p in model.named_parameters() if name.endswith("weight"))
+    first = model.actor[0].weight.numel() + model.critic[0].weight.numel()
+    return epochs * rows * (6 * weights - 2 * first) / 1e9
+
+
+def report_model(result: dict) -> str:
+    rows, hidden, _ = result["matmul_shape"]
+    return (
+        f"model: one PPO update of {result['buffer_size']} rows ({result['epochs']} epochs, minibatches of "
+        f"{result['batch_size']}, {result['layers']}x{result['hidden_units']} MLPs, "
+        f"{result['threads']} threads): {result['update_seconds']:.2f} s (fastest "
+        f"{result['update_seconds_fastest']:.2f}), "
+        f"{result['update_agent_steps_per_s']:,.0f} agent-steps/s of learning\n"
+        f"  matrix products: {result['update_gflop']:.0f} GFLOP in the update, "
+        f"{result['update_gflop_per_s']:.0f} GFLOP/s through it; {result['matmul_gflop_per_s']:.0f} GFLOP/s "
+        f"for {rows}x{hidden} by {hidden}x{hidden} alone\n"
+        f"  act on {result['act_rows']} rows: {result['act_ms']:.2f} ms, "
+        f"{result['act_ms_one_thread']:.2f} ms on one thread"
     )

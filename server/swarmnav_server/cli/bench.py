@@ -49,6 +49,10 @@ def parser() -> argparse.ArgumentParser:
                        help="servers to collect from (default: a local one)")
     train.add_argument("--updates", type=int, default=20, help="updates measured, after 3 of warm-up")
     train.add_argument("--json", action="store_true", help="print one JSON object")
+    model = sub.add_parser("model", help="one PPO update, matrix products and act, in-process (needs torch)")
+    model.add_argument("--config", default=None, help="trainer YAML config (default: the paper's)")
+    model.add_argument("--repeats", type=positive_int, default=3, help="timed updates; the best is kept")
+    model.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
 
@@ -109,6 +113,12 @@ def main(argv: list[str] | None = None) -> int:
 
         result = measure_training(load_config(args.config), args.env, args.updates)
         print(json.dumps(result) if args.json else report(result))
+    elif args.command == "model":
+        from swarmnav_trainer.bench import measure_model, report_model
+        from swarmnav_trainer.config import load_config
+
+        result = measure_model(load_config(args.config), args.repeats)
+        print(json.dumps(result) if args.json else report_model(result))
     return 0
 
 
