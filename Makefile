@@ -9,6 +9,9 @@ NODE_CLIENT := clients/node
 NODE_CLIENT_STAMP := $(NODE_CLIENT)/node_modules/.installed-stamp
 EXTRAS := server,gymnasium,pettingzoo,trainer,dev
 CHROMIUM := /usr/bin/chromium
+# `make train`'s run; e.g. `make train CONFIG=configs/basic_masked.yaml RUN=runs/basic_masked`.
+CONFIG ?= configs/basic.yaml
+RUN    ?= runs/basic
 
 .PHONY: install test lint proto bench train clean
 
@@ -45,7 +48,7 @@ test: lint $(CHROMIUM)
 	cd $(NODE_CLIENT) && SWARMNAV_SERVER=$(CURDIR)/$(VENV)/bin/swarmnav-server npm test
 
 train: install
-	$(VENV)/bin/swarmnav-train --config configs/basic.yaml --run-dir runs/basic
+	$(VENV)/bin/swarmnav-train --config $(CONFIG) --run-dir $(RUN)
 
 bench: install
 	$(VENV)/bin/swarmnav-bench sim --scenario basic --agents 80 --worlds 1

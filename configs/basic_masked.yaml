@@ -1,12 +1,13 @@
-# The default run (basic.yaml) trained in a world with both safety masks on, cut to fit
-# 30 minutes on a 2-core CPU: mask_blocked_moves (a2 / a5 masked where they would hit a
-# static obstacle) and mask_contact_moves (a0 / a2 / a5 masked where they could end in
-# contact with another agent), so no trial of training ends in a collision and PPO learns
-# to arrive sooner; 3 epochs over 10.5 M agent-steps instead of 4 over 14 M. Neither mask
-# is in the paper. Its policy is meant to be evaluated with both masks on (its world
-# config has them). Every validation of its run scored 1.000, so best.pt is picked by the
-# lower validation EDP. It meets the paper's tables but random_obstacle's, where its agents
-# jam (README, Results).
+# The default run (basic.yaml) trained in a world with both safety masks on and a crowding
+# penalty, cut to fit 30 minutes on a 2-core CPU: mask_blocked_moves (a2 / a5 masked where
+# they would hit a static obstacle) and mask_contact_moves (a0 / a2 / a5 masked where they
+# could end in contact with another agent), so no trial of training ends in a collision;
+# rewards.crowding -0.05 in every step an agent ends within d_safe + 2 v0 of another, so
+# that pressing into a crowd still costs something; 3 epochs over 10.5 M agent-steps
+# instead of 4 over 14 M. None of the three is in the paper. Its policy is meant to be
+# evaluated with both masks on (its world config has them). Without the crowding term the
+# same run's agents jammed among random obstacles, and at -0.01 they still did at N = 120
+# (README, Results).
 env:
   scenario: basic
   agents: 80
@@ -16,6 +17,8 @@ env:
     turn_unit: radians   # the world's default: degrees
     mask_blocked_moves: true
     mask_contact_moves: true
+    rewards:
+      crowding: -0.05   # the world's default: 0
 model:
   hidden_units: 256
   layers: 4

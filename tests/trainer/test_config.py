@@ -64,13 +64,13 @@ def test_pure_rl_is_the_default_run_with_a0_masked():
     assert (pure["run"]["method"], pure["run"]["total_steps"]) == ("pure_rl", 8_000_000)
 
 
-def test_the_masked_run_is_the_default_run_with_both_masks_cut_to_30_minutes():
+def test_the_masked_run_is_the_default_run_with_both_masks_and_crowding_cut_to_30_minutes():
     names = ("basic.yaml", "basic_masked.yaml")
     basic, masked = (load_config(ROOT / "configs" / name).to_dict() for name in names)
     changed = {(section, key) for section in basic for key in basic[section]
                if basic[section][key] != masked[section][key]}  # fmt: skip
     assert changed == {("env", "world"), ("ppo", "epochs"), ("run", "total_steps")}
-    masks = {"mask_blocked_moves": True, "mask_contact_moves": True}
+    masks = {"mask_blocked_moves": True, "mask_contact_moves": True, "rewards": {"crowding": -0.05}}
     assert masked["env"]["world"] == {**basic["env"]["world"], **masks}
     assert (masked["ppo"]["epochs"], masked["run"]["total_steps"]) == (3, 10_500_000)
 
