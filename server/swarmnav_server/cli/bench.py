@@ -51,7 +51,8 @@ def parser() -> argparse.ArgumentParser:
     train.add_argument("--json", action="store_true", help="print one JSON object")
     model = sub.add_parser("model", help="one PPO update, matrix products and act, in-process (needs torch)")
     model.add_argument("--config", default=None, help="trainer YAML config (default: the paper's)")
-    model.add_argument("--repeats", type=positive_int, default=3, help="timed updates; the best is kept")
+    model.add_argument("--repeats", type=positive_int, default=3,
+                       help="timed updates: their median is printed, and the fastest")
     model.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
