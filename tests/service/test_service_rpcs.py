@@ -363,6 +363,8 @@ def test_contact_moves_are_masked_per_agent_and_refused(stub):
          "config.turn_unit"),
         ({"scenario_name": "basic", "config": pb.WorldConfig(
             rewards=pb.RewardConfig(step=math.nan))}, "INVALID_ARGUMENT", "config.rewards.step"),
+        ({"scenario_name": "basic", "config": pb.WorldConfig(
+            rewards=pb.RewardConfig(crowding=-math.inf))}, "INVALID_ARGUMENT", "config.rewards.crowding"),
         ({"scenario_name": "basic", "observation_dtype": tensor_pb2.DATA_TYPE_BOOL},
          "INVALID_ARGUMENT", "observation_dtype"),
         ({"scenario_name": "basic", "arena_size": -5.0}, "INVALID_ARGUMENT", "arena_size"),
