@@ -40,8 +40,9 @@ def test_builtin_scenarios_load_with_the_paper_values() -> None:
         "basic",
         "circle_transport",
         "cross_road",
+        "doorways",  # held out for validation during training, in no paper table
         "four_wall",
-        "group_swap",  # held out for validation during training, in no paper table
+        "group_swap",  # likewise
         "pillars",  # likewise
         "random_obstacle",
     ]
@@ -50,6 +51,7 @@ def test_builtin_scenarios_load_with_the_paper_values() -> None:
         "basic": 80,
         "circle_transport": 20,
         "cross_road": 80,
+        "doorways": 80,
         "four_wall": 30,
         "group_swap": 30,
         "pillars": 80,
@@ -59,6 +61,7 @@ def test_builtin_scenarios_load_with_the_paper_values() -> None:
     assert isinstance(found["basic"].spawn, UniformSpawn)
     assert isinstance(found["cross_road"].spawn, OppositeEdgesSpawn)
     assert isinstance(found["random_obstacle"].spawn, OppositeEdgesSpawn)
+    assert isinstance(found["doorways"].spawn, OppositeEdgesSpawn) and len(found["doorways"].obstacles) == 11
     assert found["random_obstacle"].random_obstacles is not None
     assert found["circle_transport"].spawn == CircleSpawn(radius=80.0)
     four_wall = found["four_wall"]

@@ -105,6 +105,8 @@ def test_command_line_overrides_apply_on_top_of_the_file():
         ({"validation": {"scenarios": {"basic": True}}}, "validation.scenarios.basic: N must be an integer"),
         ({"validation": {"scenarios": ["basic"]}}, "validation.scenarios: expected a mapping"),
         ({"validation": {"trials": 0}}, "validation.trials: must be >= 1"),
+        ({"validation": {"temperature": -0.5}}, "validation.temperature: must be >= 0"),
+        ({"validation": {"temperature": "warm"}}, "validation.temperature: expected a number"),
     ],
 )
 def test_bad_values_name_the_key(values, message):

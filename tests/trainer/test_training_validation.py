@@ -1,4 +1,4 @@
-"""Validation during training: greedy in-process scores, best.pt picked by them."""
+"""Validation during training: in-process scores (greedy or at a temperature), best.pt picked by them."""
 
 from __future__ import annotations
 
@@ -68,6 +68,25 @@ def test_scores_are_the_greedy_protocol_with_unfinished_trials_counted_as_failur
     assert figures[f"{prefix}/edp_mean"] == pytest.approx(expected, nan_ok=True)
     assert figures[EDP] == pytest.approx(expected, nan_ok=True)
     assert set(figures) == set(Validator(config, WorldConfig()).figure_names())
+
+
+def test_a_validation_temperature_samples_as_swarmnav_eval_does():
+    config = validated(scenarios={"basic": 6}, trials=40, max_steps=120, temperature=0.5)
+    config.model.a0_prior = 1.0  # a0 the most probable action, the others often drawn
+    model = untrained_model(config)
+    figures = Validator(config, WorldConfig())(model)
+    v = config.validation
+    policy = CheckpointPolicy(model, config.model.frame_stack, 0.5, v.seed)
+    result = evaluate(
+        policy, resolve_scenario("basic"), 6, v.trials, WorldConfig(), v.worlds, v.seed, v.max_steps,
+        policy.trials_ended,
+    )  # fmt: skip
+    outcomes = result.trials["outcome"]
+    assert figures["validation/basic/success_rate"] == np.sum(outcomes == Outcome.ARRIVED) / v.trials
+    assert figures["validation/basic/unfinished_rate"] == (v.trials - len(outcomes)) / v.trials
+    config.validation.temperature = 0.0
+    greedy = Validator(config, WorldConfig())(model)
+    assert greedy["validation/basic/edp_mean"] != figures["validation/basic/edp_mean"]
 
 
 def test_a_higher_score_wins_and_ties_go_to_the_lower_edp():

@@ -82,11 +82,12 @@ class RunConfig:
 
 @dataclass
 class ValidationConfig:
-    """Greedy in-process evaluation during training, which picks ``best.pt`` (not in the paper).
+    """In-process evaluation during training, which picks ``best.pt`` (not in the paper).
 
-    Every ``every`` updates (and after the last) the current policy runs greedily on each
-    scenario of ``scenarios`` (name or YAML file → N) until ``trials`` trials have ended
-    or ``max_steps`` steps have passed; trials still running then count as failures. The
+    Every ``every`` updates (and after the last) the current policy runs on each scenario
+    of ``scenarios`` (name or YAML file → N), greedily or sampled at ``temperature`` (as
+    ``swarmnav-eval --temperature``), until ``trials`` trials have ended or ``max_steps``
+    steps have passed; trials still running then count as failures. The
     score is the mean success rate over the scenarios; ``best.pt`` is the checkpoint with
     the highest score. ``every`` = 0: no validation, and ``best.pt`` is the checkpoint with
     the highest (sampled) training success rate over the last 50 updates.
@@ -98,6 +99,7 @@ class ValidationConfig:
     max_steps: int = 5000  # per scenario
     worlds: int = 4  # worlds stepped side by side
     seed: int = 1_000_000  # the validation worlds' seed: the same at every validation
+    temperature: float = 0.0  # 0 = greedy; T > 0 samples softmax(logits / T)
 
 
 @dataclass
@@ -254,6 +256,8 @@ def validate_validation(validation: ValidationConfig) -> None:
         raise ConfigError(f"validation.every: must be >= 0, got {validation.every!r}")
     if validation.seed < 0:
         raise ConfigError(f"validation.seed: must be >= 0, got {validation.seed!r}")
+    if not validation.temperature >= 0.0:
+        raise ConfigError(f"validation.temperature: must be >= 0, got {validation.temperature!r}")
     if validation.every and not validation.scenarios:
         raise ConfigError("validation.scenarios: at least one scenario is needed when validation.every > 0")
     for name, agents in validation.scenarios.items():

@@ -1,4 +1,5 @@
-"""Validation during training: the current policy, greedy, in-process, on held-out worlds.
+"""Validation during training: the current policy, in-process, on held-out worlds,
+greedily or at the temperature it will be evaluated at.
 
 Training success is measured with sampled actions on the training scenario, so it
 says little about how a checkpoint acts greedily elsewhere (a policy that waits when
@@ -82,11 +83,11 @@ class Validator:
         s = self.settings
         figures: dict[str, float] = {}
         successes, edps = [], []
-        start = partial(CheckpointPolicy, model, self.frame_stack, temperature=0.0, seed=s.seed)
-        greedy = LoadedPolicy("validation", start, self.world_config, progress=[])
+        start = partial(CheckpointPolicy, model, self.frame_stack, temperature=s.temperature, seed=s.seed)
+        policy = LoadedPolicy("validation", start, self.world_config, progress=[])
         for target in self.targets:
             result = evaluate_policy(
-                greedy, target.scenario, target.agents, s.trials, s.worlds, s.seed, s.max_steps
+                policy, target.scenario, target.agents, s.trials, s.worlds, s.seed, s.max_steps
             )
             outcomes = result.trials["outcome"]
             success = float(np.sum(outcomes == Outcome.ARRIVED)) / s.trials
