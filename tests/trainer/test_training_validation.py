@@ -10,7 +10,7 @@ import torch
 from swarmnav_server.cli.scenarios import resolve_scenario
 from swarmnav_server.sim.config import WorldConfig
 from swarmnav_server.sim.evaluation import evaluate
-from swarmnav_server.sim.metrics import Outcome
+from swarmnav_server.sim.metrics import Outcome, summarize
 from swarmnav_server.sim.observation import observation_size
 from swarmnav_trainer.checkpoint import load_model, read_checkpoint
 from swarmnav_trainer.cli import train as train_cli
@@ -82,8 +82,11 @@ def test_a_validation_temperature_samples_as_swarmnav_eval_does():
         policy.trials_ended,
     )  # fmt: skip
     outcomes = result.trials["outcome"]
-    assert figures["validation/basic/success_rate"] == np.sum(outcomes == Outcome.ARRIVED) / v.trials
+    arrived = np.sum(outcomes == Outcome.ARRIVED)
+    assert arrived > 0  # so the EDPs below are numbers
+    assert figures["validation/basic/success_rate"] == arrived / v.trials
     assert figures["validation/basic/unfinished_rate"] == (v.trials - len(outcomes)) / v.trials
+    assert figures["validation/basic/edp_mean"] == pytest.approx(summarize(result.trials).edp_mean)
     config.validation.temperature = 0.0
     greedy = Validator(config, WorldConfig())(model)
     assert greedy["validation/basic/edp_mean"] != figures["validation/basic/edp_mean"]
