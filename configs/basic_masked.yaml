@@ -7,7 +7,8 @@
 # instead of 4 over 14 M. None of the three is in the paper. Its policy is meant to be
 # evaluated with both masks on (its world config has them). Without the crowding term the
 # same run's agents jammed among random obstacles, and at -0.01 they still did at N = 120;
-# at -0.05 run seed 0 meets every table, run seed 1's best.pt still jams there (README, Results).
+# at -0.05 run seed 0 meets every table; seed 1's best.pt still jams there, and seed 2
+# misses cross_road's EDP at N = 200 (README, Results).
 env:
   scenario: basic
   agents: 80
