@@ -2,7 +2,7 @@
 # config (add it with `--validation.scenarios`; README, "Validation and best.pt"). Two
 # crossing walls with four doorways each, 6 wide (an agent is 2 across): the cross-road
 # streams meet head-on in them, where the contact mask stops both sides. A policy that
-# keeps pressing forward locks a doorway; one that backs off or steps aside clears it.
+# keeps pressing forward can lock a doorway; backing off or stepping aside clears it.
 # At temperature 0.5 with both masks, N = 80, 5,000 steps: the update-50 checkpoint of
 # the masked run with seed 1, which times out in 8 % of random_obstacle's trials at
 # N = 80, ended 820 of 2,000 trials here; the same run's update-638 checkpoint ended all.
