@@ -109,13 +109,15 @@ def measure_model(config: TrainConfig, repeats: int = 3, act_rows: int | None = 
     update_gflop = _update_gflop(state.model, config.ppo.buffer_size, config.ppo.epochs)
     rows = act_rows or config.env.agents * config.env.worlds
     obs, mask = torch.randn(rows, inputs), torch.ones(rows, ACTION_COUNT, dtype=torch.bool)
-    act_s = statistics.median(_timings(lambda: state.model.act(obs, mask, state.generator), repeats * 100))
+
+    def act() -> object:
+        return state.model.act(obs, mask, state.generator)
+
+    act_s = statistics.median(_timings(act, repeats * 100))
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        act_one_s = statistics.median(
-            _timings(lambda: state.model.act(obs, mask, state.generator), repeats * 100)
-        )
+        act_one_s = statistics.median(_timings(act, repeats * 100))
     finally:
         torch.set_num_threads(threads)
     return {
