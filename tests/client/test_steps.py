@@ -145,3 +145,11 @@ def test_config_round_trips_through_the_message():
 def test_bad_config_names_the_key(values: dict, error: type, match: str):
     with pytest.raises(error, match=match):
         fill_message(pb.WorldConfig(), values, "config")
+
+
+def test_trial_records_have_one_dtype_in_the_client_and_the_simulator():
+    from swarmnav_server.sim.metrics import TRIAL_DTYPE as SIM_TRIAL_DTYPE
+
+    assert TRIAL_DTYPE == SIM_TRIAL_DTYPE
+    assert TRIAL_DTYPE.names == ("agent_id", "start", "goal", "shortest_length", "travelled_distance",
+                                 "step_count", "outcome")  # fmt: skip

@@ -189,8 +189,7 @@ def test_masked_actions_are_refused_naming_the_position_and_agent():
 def sim_batch(obs: np.ndarray, terminal: int = 0) -> StepBatch:
     count = len(obs)
     trials = np.zeros(terminal, dtype=TRIAL_DTYPE)
-    trials["agent"] = np.arange(terminal)
-    trials["world"] = 1
+    trials["agent_id"] = 3 + np.arange(terminal)  # world 1 of 3 agents each
     trials["outcome"] = 4
     return StepBatch(
         decision_agents=np.arange(count, dtype=np.int32),
@@ -229,7 +228,7 @@ def test_observations_decode_back_within_the_dtype_precision(dtype, tolerance):
     assert message.step_index == 7
     assert list(message.terminal_steps.interrupted) == [True, True]
     assert list(message.terminal_steps.outcomes) == [pb.OUTCOME_TIMEOUT] * 2
-    assert [t.agent_id for t in message.trials] == [3, 4]  # world 1 × 3 agents + slot
+    assert [t.agent_id for t in message.trials] == [3, 4]
 
 
 def test_constant_tensors_are_encoded_once_and_copied():

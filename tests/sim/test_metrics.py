@@ -12,7 +12,7 @@ from swarmnav_server.sim.metrics import MetricsRecorder, Outcome, empty_trials, 
 def records(outcomes, travelled, shortest):
     trials = empty_trials(len(outcomes))
     trials["outcome"] = outcomes
-    trials["travelled"] = travelled
+    trials["travelled_distance"] = travelled
     trials["shortest_length"] = shortest
     return trials
 

@@ -48,8 +48,8 @@ def test_navigate_reaches_the_goal_and_is_reinitialised(basic):
     assert batch.outcomes.tolist() == [Outcome.ARRIVED]
     assert steps == 29  # after 29 steps of v0 = 1 the centre is 1 from the goal
     trial = batch.trials[0]
-    assert trial["steps"] == 29
-    assert trial["travelled"] == pytest.approx(29.0)
+    assert trial["step_count"] == 29
+    assert trial["travelled_distance"] == pytest.approx(29.0)
     assert trial["shortest_length"] == pytest.approx(29.0)  # to the arrival circle
     assert extra_distance(batch.trials)[0] == pytest.approx(0.0, abs=1e-9)
     assert batch.terminal_rewards[0] == pytest.approx(REWARDS.step + REWARDS.navigation + REWARDS.arrival)
@@ -90,7 +90,7 @@ def test_timeout_is_interrupted(basic):
     batch = world.step(np.array([STAY]))
     assert batch.outcomes.tolist() == [Outcome.TIMEOUT]
     assert batch.interrupted.tolist() == [True]
-    assert batch.trials[0]["steps"] == 3
+    assert batch.trials[0]["step_count"] == 3
     assert batch.terminal_rewards[0] == pytest.approx(REWARDS.step)
 
 

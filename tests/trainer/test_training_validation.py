@@ -63,7 +63,7 @@ def test_scores_are_the_greedy_protocol_with_unfinished_trials_counted_as_failur
     assert figures[SCORE] == figures[f"{prefix}/success_rate"]
     arrived = result.trials[outcomes == Outcome.ARRIVED]
     assert (len(arrived) > 0) == arrivals
-    edp = (arrived["travelled"] - arrived["shortest_length"]) / arrived["shortest_length"]
+    edp = (arrived["travelled_distance"] - arrived["shortest_length"]) / arrived["shortest_length"]
     expected = edp.mean() if arrivals else math.nan  # no arrival: no EDP
     assert figures[f"{prefix}/edp_mean"] == pytest.approx(expected, nan_ok=True)
     assert figures[EDP] == pytest.approx(expected, nan_ok=True)

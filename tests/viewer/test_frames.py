@@ -81,7 +81,7 @@ def test_tallies_match_the_simulators_summary():
     trials = np.concatenate(records)
     assert len(trials) > 20
     frame = feed.latest(0)
-    for tally, chosen in ((frame.total, trials), (frame.tally, trials[trials["world"] == 0])):
+    for tally, chosen in ((frame.total, trials), (frame.tally, trials[trials["agent_id"] < 16])):
         expected, got = summarize(chosen), tally.as_dict()
         assert got["trials"] == expected.trials
         assert got["success_rate"] == pytest.approx(expected.success_rate)

@@ -80,11 +80,11 @@ def record(
         batch = sim.step(chosen)
         trials = batch.trials
         if trials_ended is not None and len(trials):
-            trials_ended(trials["world"] * n + trials["agent"])
+            trials_ended(trials["agent_id"])
         positions[t], headings[t] = sim.positions[world], sim.headings[world]
         goals[t], actions[t] = sim.goals[rows], np.asarray(chosen)[rows]
-        for record_ in trials[trials["world"] == world]:
-            a = int(record_["agent"])  # where the trial ended: the step's start, within one v0
+        for record_ in trials[trials["agent_id"] // n == world]:
+            a = int(record_["agent_id"]) % n  # where the trial ended: the step's start, within one v0
             ends.append((t, a, before[a, 0], before[a, 1], record_["outcome"]))
     title = f"{policy.name} · {scenario.name} · N={n}" + (f" · world {world}" if worlds > 1 else "")
     return Episode(

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from swarmnav_server.sim.metrics import empty_trials, summarize
+from swarmnav_server.sim.metrics import summarize
 
 PROGRESS_NAME = "progress.csv"
 
@@ -25,11 +25,7 @@ BAR_FIGURES = {
 def trial_metrics(trials: np.ndarray, returns: np.ndarray) -> dict[str, float]:
     """Success / collision rate, EDP and mean return of ``trials`` (swarmnav.TRIAL_DTYPE),
     by the simulator's own definitions (`swarmnav_server.sim.metrics.summarize`)."""
-    records = empty_trials(len(trials))
-    records["shortest_length"] = trials["shortest_length"]
-    records["travelled"] = trials["travelled_distance"]
-    records["outcome"] = trials["outcome"]
-    summary = summarize(records)
+    summary = summarize(trials)
     return {
         "charts/trials": summary.trials,
         "charts/success_rate": summary.success_rate,

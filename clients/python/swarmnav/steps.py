@@ -37,7 +37,7 @@ class Outcome(enum.IntEnum):
 #: One ended trial, as in ``swarmnav.v1.TrialRecord`` (lengths in world units).
 TRIAL_DTYPE = np.dtype(
     [
-        ("agent_id", np.int32),
+        ("agent_id", np.int32),  # flat: world * agents per world + slot
         ("start", np.float64, (2,)),
         ("goal", np.float64, (2,)),
         ("shortest_length", np.float64),

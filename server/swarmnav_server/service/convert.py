@@ -535,7 +535,7 @@ class BatchEncoder:
         if len(batch.terminal_agents):
             terminal = pb.StepBatch()
             self._terminal(batch, terminal.terminal_steps)
-            write_trials(batch.trials, self.agent_count, terminal)
+            write_trials(batch.trials, terminal)
             content.append(terminal.SerializeToString())  # fields 2 and 3
         else:
             cached = self._framed.get("no_terminal")
@@ -574,7 +574,7 @@ class BatchEncoder:
         self._constant("action_mask", batch.action_mask, BOOL, decision.action_mask)
         if len(batch.terminal_agents):
             self._terminal(batch, target.terminal_steps)
-            write_trials(batch.trials, self.agent_count, target)
+            write_trials(batch.trials, target)
         else:
             if self._no_terminal is None:
                 self._no_terminal = pb.TerminalSteps()
@@ -606,12 +606,12 @@ class BatchEncoder:
         target.CopyFrom(cached[1])
 
 
-def write_trials(trials: np.ndarray, agents_per_world: int, target: pb.StepBatch) -> None:
+def write_trials(trials: np.ndarray, target: pb.StepBatch) -> None:
     """Append one TrialRecord per row of ``trials`` (a TRIAL_DTYPE array)."""
-    ids = (trials["world"].astype(np.int64) * agents_per_world + trials["agent"]).tolist()
+    ids = trials["agent_id"].tolist()
     columns = zip(
         ids, trials["start"].tolist(), trials["goal"].tolist(), trials["shortest_length"].tolist(),
-        trials["travelled"].tolist(), trials["steps"].tolist(), trials["outcome"].tolist(),
+        trials["travelled_distance"].tolist(), trials["step_count"].tolist(), trials["outcome"].tolist(),
         strict=True,
     )  # fmt: skip
     add = target.trials.add

@@ -48,7 +48,7 @@ def evaluate(
         batch = world.step(policy(batch.observations, batch.action_mask))
         recorder.add(batch.trials, batch.seen_agents)
         if trials_ended is not None and len(batch.trials):
-            trials_ended(batch.trials["world"] * agent_count + batch.trials["agent"])
+            trials_ended(batch.trials["agent_id"])
         steps += 1
     records = recorder.all_trials()[:trials]
     return EvaluationResult(agent_count, steps, summarize(records), records, recorder.crowdedness)

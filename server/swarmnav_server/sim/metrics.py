@@ -32,14 +32,13 @@ class Outcome(enum.IntEnum):
 
 TRIAL_DTYPE = np.dtype(
     [
-        ("world", np.int32),
-        ("agent", np.int32),
+        ("agent_id", np.int32),  # flat: world * N + slot
         ("start", np.float64, (2,)),
         ("goal", np.float64, (2,)),
         ("shortest_length", np.float64),  # l, to the arrival circle
-        ("travelled", np.float64),  # d
-        ("steps", np.int32),
-        ("outcome", np.int8),
+        ("travelled_distance", np.float64),  # d
+        ("step_count", np.uint32),
+        ("outcome", np.int8),  # `Outcome`
     ]
 )
 
@@ -66,7 +65,7 @@ class Summary:
 
 def extra_distance(trials: np.ndarray) -> np.ndarray:
     """EDP of each record, (d - l) / l."""
-    return (trials["travelled"] - trials["shortest_length"]) / trials["shortest_length"]
+    return (trials["travelled_distance"] - trials["shortest_length"]) / trials["shortest_length"]
 
 
 def summarize(trials: np.ndarray) -> Summary:

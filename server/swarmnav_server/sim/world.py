@@ -375,13 +375,12 @@ def _fill_records(
     """Write the TRIAL_DTYPE record of each ended agent's trial."""
     for k in range(ended.shape[0]):
         a, record = ended[k], trials[k]
-        record.world = a // agent_count
-        record.agent = a % agent_count
+        record.agent_id = a
         record.start[0], record.start[1] = starts[a, 0], starts[a, 1]
         record.goal[0], record.goal[1] = goals[a, 0], goals[a, 1]
         record.shortest_length = shortest[a]
-        record.travelled = travelled[a]
-        record.steps = trial_steps[a]
+        record.travelled_distance = travelled[a]
+        record.step_count = trial_steps[a]
         record.outcome = outcomes[a]
 
 
@@ -713,7 +712,7 @@ class World:
             if count:
                 rows = slice(w0 * n, w0 * n + count)
                 chunk_records = records[rows].copy()
-                chunk_records["world"] += w0
+                chunk_records["agent_id"] += w0 * n
                 for part, value in zip(parts, (
                     ids[rows] + w0 * n, final_obs[rows], last_rewards[rows], last_outcomes[rows],
                     chunk_records,

@@ -255,7 +255,7 @@ class FrameFeed:
             self._last_copy = -math.inf
             self._wanted = True
         if batch is not None and len(batch.trials):
-            self._count(batch.trials)
+            self._count(batch.trials, world.agent_count)
         targets = self._targets
         if not targets or not self._wanted:
             return
@@ -269,14 +269,15 @@ class FrameFeed:
                 self._slots[w] = self._copy(world, batch, actions, step, now, w, agents)
         self._wanted = False
 
-    def _count(self, trials: np.ndarray) -> None:
+    def _count(self, trials: np.ndarray, agent_count: int) -> None:
         column = trials["outcome"].astype(np.int64) - 1
-        np.add.at(self._counts, (trials["world"], column), 1)
+        worlds = trials["agent_id"] // agent_count
+        np.add.at(self._counts, (worlds, column), 1)
         arrived = trials[column == ARRIVED]
         if len(arrived):
             edp = extra_distance(arrived)
-            np.add.at(self._edp, (arrived["world"], 0), edp)
-            np.add.at(self._edp, (arrived["world"], 1), edp * edp)
+            np.add.at(self._edp, (worlds[column == ARRIVED], 0), edp)
+            np.add.at(self._edp, (worlds[column == ARRIVED], 1), edp * edp)
 
     def _copy(
         self,

@@ -105,7 +105,7 @@ def record_episode(policy: LoadedPolicy, scenario, agents: int, steps: int, seed
     for t in range(steps):
         previous = world.positions[0].copy()
         batch = world.step(act(batch.observations, batch.action_mask))
-        ended = batch.trials["agent"][batch.trials["world"] == 0]
+        ended = batch.trials["agent_id"][batch.trials["agent_id"] < agents]
         if trials_ended is not None:
             trials_ended(ended)
         positions[t] = world.positions[0]
