@@ -71,6 +71,16 @@ try {
     { timeout: WAIT_MS });
   await page.waitForFunction(() => Number(document.getElementById('s-rate').textContent) > 0, null, { timeout: WAIT_MS });
   result.stepsMoved = (await stepText()) - step0;
+  // The frame copied when the viewer connected carries no actions: every agent drawn hollow.
+  result.firstFrameNoAction = (await debug()).firstFrameNoAction;
+  check(result.firstFrameNoAction === first.agentsDrawn,
+    `the first frame had ${result.firstFrameNoAction} of ${first.agentsDrawn} agents without an action`);
+  // The session picker's entry follows the frames' step number.
+  await page.waitForFunction(() => {
+    const option = document.querySelector('#session option:checked');
+    const match = option && option.textContent.match(/step (\d+)/);
+    return match && Number(match[1]) === Number(document.getElementById('s-step').textContent);
+  }, null, { timeout: WAIT_MS });
   result.trials = await page.textContent('#s-trials');
   result.rate = Number(await page.textContent('#s-rate'));
   result.success = await page.textContent('#s-success');

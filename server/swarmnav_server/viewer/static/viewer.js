@@ -4,13 +4,16 @@
 
 (() => {
   const ACTION_COLOURS = ['#1f77b4', '#8c8c8c', '#2ca02c', '#ff7f0e', '#9467bd', '#d62728'];
-  const NO_ACTION_COLOUR = '#bdbdbd';
+  // An agent with no action yet (the frame of a reset, or the one copied when a viewer
+  // connects) is drawn hollow: no fill colour that could be read as an action it took.
+  const NO_ACTION_FILL = '#ffffff';
   const $ = (id) => document.getElementById(id);
   const canvas = $('arena');
   const ctx = canvas.getContext('2d');
   const debug = {
     agentsDrawn: 0, framesDrawn: 0, framesReceived: 0, scenes: 0, lastStep: -1, selected: -1,
     raysDrawn: 0, trianglesDrawn: 0, pathsDrawn: 0, connects: 0, session: '', world: 0,
+    hollowDrawn: 0, firstFrameNoAction: -1,
   };
   window.swarmnavViewer = debug;
   // Where agent ``a`` of the current frame is on screen (client coordinates), for tests.
@@ -114,7 +117,8 @@
     ctx.strokeRect(v.x(-h), v.y(h), 2 * h * v.scale, 2 * h * v.scale);
     if (!frame || frame.epoch !== scene.epoch) return;
     const n = frame.n;
-    const colour = (a) => (frame.act[a] >= 0 ? ACTION_COLOURS[frame.act[a]] : NO_ACTION_COLOUR);
+    const colour = (a) => (frame.act[a] >= 0 ? ACTION_COLOURS[frame.act[a]] : NO_ACTION_FILL);
+    let hollow = 0;
     debug.pathsDrawn = 0;
     if (layer('paths')) {
       ctx.lineWidth = 0.8;
@@ -175,6 +179,12 @@
       ctx.beginPath();
       ctx.arc(x, y, r, 0, 2 * Math.PI);
       ctx.fill();
+      if (frame.act[a] < 0) {
+        ctx.strokeStyle = '#424242';
+        ctx.lineWidth = 1;
+        ctx.stroke();
+        hollow++;
+      }
       const hd = frame.head[a];
       ctx.strokeStyle = '#000000';
       ctx.lineWidth = 1;
@@ -190,6 +200,7 @@
       }
     }
     debug.agentsDrawn = n;
+    debug.hollowDrawn = hollow;
     debug.framesDrawn++;
     debug.lastStep = frame.step;
     canvas.dataset.agentsDrawn = String(n);
@@ -238,6 +249,24 @@
       item.append(swatch, `a${i} ${name}`);
       list.append(item);
     });
+    const item = document.createElement('li');
+    const swatch = document.createElement('span');
+    swatch.className = 'swatch';
+    swatch.style.background = NO_ACTION_FILL;
+    swatch.style.border = '1px solid #424242';
+    item.append(swatch, 'no action yet');
+    list.append(item);
+  }
+
+  const sessionLabel = (s) => `${s.scenario} · ${s.worlds}×${s.agents} · step ${s.step} · ${s.id.slice(0, 6)}`;
+
+  // The picker's entry of the watched session follows the frames' step number.
+  function pickerStep(step) {
+    const current = state.sessions.find((s) => s.id === state.session);
+    if (!current || current.step === step) return;
+    current.step = step;
+    const option = Array.from($('session').options).find((o) => o.value === current.id);
+    if (option) option.textContent = sessionLabel(current);
   }
 
   function status(text) { $('status').textContent = text; }
@@ -271,7 +300,7 @@
     for (const s of state.sessions) {
       const option = document.createElement('option');
       option.value = s.id;
-      option.textContent = `${s.scenario} · ${s.worlds}×${s.agents} · step ${s.step} · ${s.id.slice(0, 6)}`;
+      option.textContent = sessionLabel(s);
       select.append(option);
     }
     const known = state.sessions.some((s) => s.id === state.session);
@@ -312,9 +341,11 @@
     });
     source.addEventListener('frame', (event) => {
       const frame = decodeFrame(JSON.parse(event.data));
+      if (debug.firstFrameNoAction < 0) debug.firstFrameNoAction = frame.act.filter((x) => x < 0).length;
       debug.framesReceived++;
       state.frame = frame;
       panel(frame);
+      pickerStep(frame.step);
       status('live');
       schedule();
     });
