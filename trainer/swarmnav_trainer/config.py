@@ -10,12 +10,14 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
+import difflib
 import math
 import reprlib
 import typing
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, NoReturn
 
 import yaml
 
@@ -24,60 +26,86 @@ class ConfigError(ValueError):
     """A config value or key is wrong; the message names it."""
 
 
+def setting(
+    default: Any = dataclasses.MISSING, doc: str = "", *, factory: Callable[[], Any] | None = None
+) -> Any:
+    """A config field and its documentation, which ``--help`` and the config reference show.
+
+    ``factory`` builds a mutable default (a mapping) afresh for each config.
+    """
+    if factory is not None:
+        return field(default_factory=factory, metadata={"doc": doc})
+    return field(default=default, metadata={"doc": doc})
+
+
 @dataclass
 class EnvConfig:
     """Where and what to collect from."""
 
-    scenario: str = "basic"  # a scenario name the servers know
-    agents: int = 80  # N per world
-    worlds: int = 1  # W per session
-    arena_size: float = 0.0  # side of the square arena; 0 = the scenario's
-    sessions: int = 2  # sessions per server, stepped in turn so forward passes and round trips overlap
-    observation_dtype: Literal["float32", "float16", "uint8"] = "float32"
-    world: dict[str, Any] = field(default_factory=dict)  # WorldConfig overrides sent in Reset
-    timeout_s: float = 30.0  # deadline of each gRPC call
-    reconnect_timeout_s: float = 300.0  # how long a lost server may take to come back (0 = fail at once)
+    scenario: str = setting("basic", "the training scenario: a name the servers know (scenarios/NAME.yaml)")
+    agents: int = setting(80, "agents per world (N)")
+    worlds: int = setting(1, "worlds per session (W)")
+    arena_size: float = setting(0.0, "side of the square arena; 0 = the scenario's")
+    sessions: int = setting(
+        2, "sessions per server, stepped in turn so that forward passes and round trips overlap"
+    )
+    observation_dtype: Literal["float32", "float16", "uint8"] = setting(
+        "float32", "the observations' type on the wire: smaller types trade precision for bytes"
+    )
+    world: dict[str, Any] = setting(
+        doc="WorldConfig overrides sent in Reset (e.g. {turn_unit: radians}); a checkpoint is "
+        "evaluated in this world too",
+        factory=dict,
+    )
+    timeout_s: float = setting(30.0, "deadline of each gRPC call, in seconds")
+    reconnect_timeout_s: float = setting(
+        300.0, "how long a lost server may take to come back, in seconds (0 = fail at once)"
+    )
 
 
 @dataclass
 class ModelConfig:
     """Two MLPs, policy and value, of ``layers`` fully connected layers of ``hidden_units``."""
 
-    hidden_units: int = 256
-    layers: int = 4
-    activation: Literal["tanh", "relu"] = "tanh"
-    frame_stack: int = 3  # the input is each agent's last k observations (1 = the current one)
-    a0_prior: float = 3.0  # initial logit of a0 over the other actions: start near the navigate policy
+    hidden_units: int = setting(256, "units of each fully connected layer")
+    layers: int = setting(4, "fully connected layers of each MLP")
+    activation: Literal["tanh", "relu"] = setting("tanh", "the hidden layers' activation")
+    frame_stack: int = setting(3, "the input is each agent's last k observations (1 = the current one)")
+    a0_prior: float = setting(
+        3.0, "initial logit of a0 over the other actions: training starts near the navigate policy"
+    )
 
 
 @dataclass
 class PPOConfig:
     """PPO hyper-parameters (paper Table 1, ML-Agents defaults where the paper is silent)."""
 
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    clip: float = 0.1  # epsilon of the clipped surrogate
-    learning_rate: float = 3e-4
-    anneal_lr: bool = True  # decay linearly to 0 over run.total_steps
-    buffer_size: int = 2048  # agent-steps collected per update
-    batch_size: int = 2048  # agent-steps per gradient step
-    epochs: int = 3
-    value_coef: float = 0.5
-    entropy_coef: float = 0.0005
-    max_grad_norm: float = 0.5
-    normalize_advantages: bool = True
+    gamma: float = setting(0.99, "discount factor (gamma)")
+    gae_lambda: float = setting(0.95, "lambda of generalised advantage estimation")
+    clip: float = setting(0.1, "epsilon of the clipped surrogate")
+    learning_rate: float = setting(3e-4, "Adam's learning rate (at the start, with anneal_lr)")
+    anneal_lr: bool = setting(True, "decay the learning rate linearly to 0 over run.total_steps")
+    buffer_size: int = setting(2048, "agent-steps collected per update")
+    batch_size: int = setting(2048, "agent-steps per gradient step (at most buffer_size)")
+    epochs: int = setting(3, "passes over each update's agent-steps")
+    value_coef: float = setting(0.5, "weight of the value loss")
+    entropy_coef: float = setting(0.0005, "weight of the entropy bonus")
+    max_grad_norm: float = setting(0.5, "gradients are clipped to this global norm (0 = not clipped)")
+    normalize_advantages: bool = setting(True, "normalise the advantages of each minibatch")
 
 
 @dataclass
 class RunConfig:
     """Length, method, bookkeeping."""
 
-    method: Literal["hybrid", "pure_rl"] = "hybrid"  # pure_rl masks a0 out (paper §4.2)
-    total_steps: int = 5_000_000  # agent-steps
-    seed: int = 0
-    checkpoint_every: int = 50  # updates; a checkpoint is also written at the end
-    torch_threads: int = 0  # 0 = torch's default
-    max_minutes: float = 0.0  # stop after this wall time (0 = no limit); a checkpoint is written
+    method: Literal["hybrid", "pure_rl"] = setting(
+        "hybrid", "hybrid: a0 (the navigate policy's action) and five moves; pure_rl: a0 masked out (§4.2)"
+    )
+    total_steps: int = setting(5_000_000, "agent-steps to train for")
+    seed: int = setting(0, "seeds the weights, the action sampling and every session's worlds")
+    checkpoint_every: int = setting(50, "updates between checkpoints; one is also written at the end")
+    torch_threads: int = setting(0, "torch's intra-op threads; 0 = torch's default")
+    max_minutes: float = setting(0.0, "stop after this wall time, with a checkpoint written (0 = no limit)")
 
 
 @dataclass
@@ -93,17 +121,21 @@ class ValidationConfig:
     the highest (sampled) training success rate over the last 50 updates.
     """
 
-    every: int = 0  # updates between validations; 0 = off
-    scenarios: dict[str, int] = field(default_factory=lambda: {"basic": 80})
-    trials: int = 2000  # per scenario
-    max_steps: int = 5000  # per scenario
-    worlds: int = 4  # worlds stepped side by side
-    seed: int = 1_000_000  # the validation worlds' seed: the same at every validation
-    temperature: float = 0.0  # 0 = greedy; T > 0 samples softmax(logits / T)
+    every: int = setting(0, "updates between validations; 0 = off")
+    scenarios: dict[str, int] = setting(
+        doc="the maps validated on: scenario name or YAML file → N agents", factory=lambda: {"basic": 80}
+    )
+    trials: int = setting(2000, "trials per scenario")
+    max_steps: int = setting(5000, "steps per scenario, after which the trials still running fail")
+    worlds: int = setting(4, "worlds stepped side by side")
+    seed: int = setting(1_000_000, "the validation worlds' seed: the same at every validation")
+    temperature: float = setting(0.0, "0 = greedy; T > 0 samples softmax(logits / T)")
 
 
 @dataclass
 class TrainConfig:
+    """A whole training run's settings, one section each."""
+
     env: EnvConfig = field(default_factory=EnvConfig)
     model: ModelConfig = field(default_factory=ModelConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
@@ -126,7 +158,7 @@ class TrainConfig:
         sections = _section_types()
         unknown = sorted(set(values) - set(sections), key=repr)  # YAML keys may be of any type
         if unknown:
-            raise ConfigError(f"{source}: unknown section {unknown[0]!r} (known: {', '.join(sections)})")
+            raise ConfigError(f"{source}: {unknown_section(unknown[0])}")
         return cls(
             **{name: _build_section(kind, values.get(name) or {}, name) for name, kind in sections.items()}
         )
@@ -143,10 +175,28 @@ def _build_section(section_type: type, values: Any, name: str) -> Any:
     known = {f.name: f for f in dataclasses.fields(section_type)}
     unknown = sorted(set(values) - set(known), key=repr)  # YAML keys may be of any type
     if unknown:
-        key = unknown[0] if isinstance(unknown[0], str) and unknown[0].isidentifier() else repr(unknown[0])
-        raise ConfigError(f"{name}.{key}: unknown key (known: {', '.join(known)})")
+        raise ConfigError(unknown_key(name, unknown[0]))
     hints = typing.get_type_hints(section_type)
     return section_type(**{key: _coerce(value, hints[key], f"{name}.{key}") for key, value in values.items()})
+
+
+def _known(name: Any, known: list[str]) -> str:
+    """``(known: a, b, c)``, led by the closest known name when ``name`` looks misspelled."""
+    close = difflib.get_close_matches(name, known, n=1) if isinstance(name, str) else []
+    hint = f"did you mean {close[0]}? " if close else ""
+    return f"({hint}known: {', '.join(known)})"
+
+
+def unknown_section(section: Any) -> str:
+    """The message for a section TrainConfig does not have, listing those it has."""
+    return f"unknown section {section!r} {_known(section, list(_section_types()))}"
+
+
+def unknown_key(section: str, key: Any) -> str:
+    """The message for a key ``section`` does not have, listing those it has."""
+    shown = key if isinstance(key, str) and key.isidentifier() else repr(key)
+    known = [f.name for f in dataclasses.fields(_section_types()[section])]
+    return f"{section}.{shown}: unknown key {_known(key, known)}"
 
 
 def _show(value: Any) -> str:
@@ -268,30 +318,83 @@ def validate_validation(validation: ValidationConfig) -> None:
             raise ConfigError(f"validation.scenarios.{name}: N must be an integer in 1..10000, got {got}")
 
 
+BASE_KEY = "base"  # a config file's key naming the file it builds on
+
+
+def merge(base: dict[Any, Any], child: dict[Any, Any]) -> dict[Any, Any]:
+    """``child`` over ``base``: nested mappings merge key by key; lists and scalars replace."""
+    merged = dict(base)
+    for key, value in child.items():
+        below = merged.get(key)
+        merged[key] = merge(below, value) if isinstance(value, dict) and isinstance(below, dict) else value
+    return merged
+
+
+def _read_mapping(path: Path, label: str) -> dict[Any, Any]:
+    """A YAML file's top-level mapping; errors start with ``label`` (``--config`` or ``FILE: base``)."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise ConfigError(f"{label}: cannot read {path}: {error.strerror}") from None
+    except UnicodeDecodeError as error:
+        where = f"{error.reason} at byte {error.start}"
+        raise ConfigError(f"{label}: {path} is not UTF-8 text ({where})") from None
+    try:
+        values = yaml.safe_load(text) or {}
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{label}: {path} is not valid YAML: {error}") from None
+    except RecursionError:
+        raise ConfigError(f"{label}: {path} is not valid YAML: nested too deeply") from None
+    except Exception as error:  # PyYAML's constructors raise ValueError, KeyError, ... on bad scalars
+        reason = f"{type(error).__name__}: {error}"
+        raise ConfigError(f"{label}: {path} is not valid YAML: {reason}") from None
+    if not isinstance(values, dict):
+        raise ConfigError(f"{label}: {path} must hold a mapping of sections")
+    return values
+
+
+def read_config_file(path: str | Path) -> dict[Any, Any]:
+    """A config file's sections, resolved: its ``base:`` file (relative to it) first, then its own.
+
+    Bases may have bases of their own. A missing base, a cycle or a base that is not a
+    file name raises ConfigError naming the file and its ``base`` key.
+    """
+    return _resolve(Path(path), "--config", [])
+
+
+def _resolve(path: Path, label: str, chain: list[tuple[Path, Path]]) -> dict[Any, Any]:
+    """``path``'s resolved sections; ``chain``: the (resolved, as shown) files that build on it."""
+    values = _read_mapping(path, label)
+    if BASE_KEY not in values:
+        return values
+    base = values.pop(BASE_KEY)
+    if not isinstance(base, str) or not base:
+        got = _show(base)
+        raise ConfigError(f"{path}: {BASE_KEY}: expected a file name (relative to the file), got {got}")
+    base_path = path.parent / base
+    chain = [*chain, (path.resolve(), path)]
+    if base_path.resolve() in {resolved for resolved, _ in chain}:
+        cycle = " -> ".join(str(shown) for _, shown in [*chain, (None, base_path)])
+        raise ConfigError(f"{path}: {BASE_KEY}: cycle {cycle}")
+    if not base_path.exists():
+        raise ConfigError(f"{path}: {BASE_KEY}: {base_path} does not exist")
+    inherited = _resolve(base_path, f"{path}: {BASE_KEY}", chain)
+    try:
+        return merge(inherited, values)
+    except RecursionError:  # YAML aliases can make a mapping that holds itself
+        raise ConfigError(f"{path}: {BASE_KEY}: {base_path} and {path} merge too deeply") from None
+
+
 def load_config(
     path: str | Path | None, overrides: dict[str, Any] | None = None, base: dict[str, Any] | None = None
 ) -> TrainConfig:
-    """Read a YAML file (or start from ``base``, or the defaults) and apply dotted overrides."""
+    """Read a config file (its ``base:`` chain resolved), or start from ``base`` (a whole config's
+    mapping, e.g. a checkpoint's), or the defaults; then apply dotted overrides, which replace
+    a key's whole value.
+    """
     values: dict[str, Any] = copy.deepcopy(base) if base is not None else {}
     if path is not None:
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except OSError as error:
-            raise ConfigError(f"--config: cannot read {path}: {error.strerror}") from None
-        except UnicodeDecodeError as error:
-            where = f"{error.reason} at byte {error.start}"
-            raise ConfigError(f"--config: {path} is not UTF-8 text ({where})") from None
-        try:
-            values = yaml.safe_load(text) or {}
-        except yaml.YAMLError as error:
-            raise ConfigError(f"--config: {path} is not valid YAML: {error}") from None
-        except RecursionError:
-            raise ConfigError(f"--config: {path} is not valid YAML: nested too deeply") from None
-        except Exception as error:  # PyYAML's constructors raise ValueError, KeyError, ... on bad scalars
-            reason = f"{type(error).__name__}: {error}"
-            raise ConfigError(f"--config: {path} is not valid YAML: {reason}") from None
-        if not isinstance(values, dict):
-            raise ConfigError(f"--config: {path} must hold a mapping of sections")
+        values = read_config_file(path)
     for dotted, value in (overrides or {}).items():
         section, _, key = dotted.partition(".")
         values.setdefault(section, {})
@@ -301,18 +404,73 @@ def load_config(
     return TrainConfig.from_dict(values, str(path) if path is not None else "config")
 
 
-def add_override_arguments(parser: argparse.ArgumentParser) -> None:
-    """One ``--section.key VALUE`` option per config field; values are read as YAML."""
-    group = parser.add_argument_group("config overrides (YAML values, e.g. --ppo.learning_rate 1e-4)")
+@dataclass(frozen=True)
+class FieldDoc:
+    """What the help text and the config reference say about one field."""
+
+    section: str
+    name: str
+    kind: str  # "integer", "number", "one of a, b", ...
+    default: str  # as YAML
+    doc: str
+
+
+def as_yaml(value: Any) -> str:
+    """``value`` written as one line of YAML, as a config file or override would give it."""
+    return yaml.safe_dump(value, default_flow_style=True, width=math.inf).removesuffix("\n...\n").strip()
+
+
+def _kind(hint: Any) -> str:
+    if typing.get_origin(hint) is Literal:
+        return "one of " + ", ".join(map(str, typing.get_args(hint)))
+    if typing.get_origin(hint) is dict or hint is dict:
+        return "mapping"
+    return {bool: "true / false", int: "integer", float: "number", str: "string"}[hint]
+
+
+def field_docs() -> Iterator[FieldDoc]:
+    """Every field of every section, in TrainConfig's order, with its type, default and doc."""
+    defaults = TrainConfig().to_dict()
     for section, section_type in _section_types().items():
+        hints = typing.get_type_hints(section_type)
         for f in dataclasses.fields(section_type):
-            group.add_argument(
-                f"--{section}.{f.name}",
-                dest=f"override:{section}.{f.name}",
-                metavar="VALUE",
-                default=None,
-                type=_yaml_value,
-            )
+            default = as_yaml(defaults[section][f.name])
+            yield FieldDoc(section, f.name, _kind(hints[f.name]), default, f.metadata.get("doc", ""))
+
+
+def add_override_arguments(parser: argparse.ArgumentParser) -> None:
+    """One ``--section.key VALUE`` option per config field, its help the field's doc; values are
+    read as YAML. A misspelled ``--section.key`` is refused with the section's known keys."""
+    group = parser.add_argument_group("config overrides (YAML values, e.g. --ppo.learning_rate 1e-4)")
+    for item in field_docs():
+        kind = f"; {item.kind}" if item.kind.startswith("one of") else ""
+        group.add_argument(
+            f"--{item.section}.{item.name}",
+            dest=f"override:{item.section}.{item.name}",
+            metavar="VALUE",
+            default=None,
+            type=_yaml_value,
+            help=f"{item.doc}{kind} (default: {item.default})".replace("%", "%%"),
+        )
+    _refuse_unknown_overrides(parser)
+
+
+def _refuse_unknown_overrides(parser: argparse.ArgumentParser) -> None:
+    """Have ``parser`` name the known keys when an unrecognised argument looks like ``--section.key``."""
+    report = parser.error
+
+    def error(message: str) -> NoReturn:
+        if message.startswith("unrecognized arguments: "):
+            for word in message.removeprefix("unrecognized arguments: ").split():
+                dotted = word.partition("=")[0].removeprefix("--")
+                section, dot, key = dotted.partition(".")
+                if word.startswith("--") and dot:
+                    if section in _section_types():
+                        report(f"--{unknown_key(section, key)}")
+                    report(f"{word}: {unknown_section(section)}")
+        report(message)
+
+    parser.error = error  # type: ignore[method-assign]  # parse_args reports through self.error
 
 
 def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
@@ -331,4 +489,6 @@ def _yaml_value(text: str) -> Any:
 
 
 def dump_yaml(config: TrainConfig) -> str:
+    """The resolved config (every field, no ``base:`` key), as a run's ``config.yaml`` holds it:
+    the run can be repeated from it alone, whatever the files it came from say later."""
     return yaml.safe_dump(config.to_dict(), sort_keys=False)
