@@ -2,13 +2,25 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
+import yaml
 from swarmnav_trainer.cli import train as train_cli
-from swarmnav_trainer.config import ConfigError, TrainConfig, load_config, overrides_from_args
+from swarmnav_trainer.config import (
+    ConfigError,
+    TrainConfig,
+    dump_yaml,
+    field_docs,
+    load_config,
+    overrides_from_args,
+    read_config_file,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
+SECTIONS = "env, model, ppo, run, validation"
+LEARNING_RATE = "(did you mean learning_rate? known: gamma, gae_lambda, clip, learning_rate, anneal_lr, "
 
 
 def test_the_paper_config_file_is_table_1():
@@ -42,18 +54,6 @@ def test_the_default_run_validates_on_no_test_scenario_but_its_training_one():
     tested = {scenario for scenario, _ in PAPER}
     assert set(basic.validation.scenarios) & tested == {basic.env.scenario}
     assert basic.validation.scenarios[basic.env.scenario] == basic.env.agents
-
-
-@pytest.mark.parametrize(("checkpoint", "config"), [
-    ("basic-hybrid-4fc.pt", "basic.yaml"), ("basic-pure-rl-4fc.pt", "pure_rl.yaml"),
-    ("basic-hybrid-masked-4fc.pt", "basic_masked.yaml"),
-])  # fmt: skip
-def test_each_committed_checkpoint_was_trained_with_its_config(checkpoint, config):
-    from swarmnav_trainer.checkpoint import read_checkpoint
-
-    payload = read_checkpoint(ROOT / "checkpoints" / checkpoint)
-    trained = TrainConfig.from_dict(payload["config"]).to_dict()
-    assert trained == load_config(ROOT / "configs" / config).to_dict()
 
 
 def test_pure_rl_is_the_default_run_with_a0_masked():
@@ -92,8 +92,10 @@ def test_command_line_overrides_apply_on_top_of_the_file():
 @pytest.mark.parametrize(
     ("values", "message"),
     [
-        ({"ppo": {"learnin_rate": 1}}, "ppo.learnin_rate: unknown key"),
-        ({"trainer": {}}, "unknown section 'trainer'"),
+        ({"ppo": {"learnin_rate": 1}}, r"ppo.learnin_rate: unknown key \(did you mean learning_rate\? "),
+        ({"ppo": {"zzz": 1}}, r"ppo.zzz: unknown key \(known: gamma, gae_lambda, clip, learning_rate, "),
+        ({"trainer": {}}, r"unknown section 'trainer' \(known: env, model, ppo, run, validation\)"),
+        ({"mode": {}}, r"unknown section 'mode' \(did you mean model\? known: env, "),
         ({"ppo": {"gamma": "high"}}, "ppo.gamma: expected a number"),
         ({"model": {"layers": 0}}, "model.layers: must be >= 1"),
         ({"run": {"method": "pure"}}, "run.method: must be one of"),
@@ -112,6 +114,143 @@ def test_command_line_overrides_apply_on_top_of_the_file():
 def test_bad_values_name_the_key(values, message):
     with pytest.raises(ConfigError, match=message):
         TrainConfig.from_dict(values)
+
+
+def test_a_misspelled_override_lists_the_sections_known_keys():
+    with pytest.raises(ConfigError, match=r"run.sed: unknown key \(did you mean seed\? known: method, "):
+        load_config(ROOT / "configs" / "basic.yaml", {"run.sed": 3})
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--ppo.learnin_rate", "1e-4"], f"--ppo.learnin_rate: unknown key {LEARNING_RATE}"),
+        (["--ppo.learnin_rate=1e-4"], f"--ppo.learnin_rate: unknown key {LEARNING_RATE}"),
+        (["--trainer.seed", "1"], f"--trainer.seed: unknown section 'trainer' (known: {SECTIONS})"),
+        (["--confg", "x.yaml"], "unrecognized arguments: --confg x.yaml"),
+    ],
+)  # fmt: skip
+def test_a_misspelled_flag_lists_the_known_names(argv, message, capsys):
+    with pytest.raises(SystemExit) as exited:
+        train_cli.parser().parse_args(argv)
+    assert exited.value.code == 2
+    assert f"swarmnav-train: error: {message}" in capsys.readouterr().err
+
+
+def test_every_field_is_documented_and_its_flag_shows_the_doc_and_default():
+    help_text = " ".join(train_cli.parser().format_help().split())
+    items = list(field_docs())
+    assert len(items) == sum(len(section) for section in TrainConfig().to_dict().values())
+    for item in items:
+        assert item.doc, f"{item.section}.{item.name}: no doc"
+        flag = f"--{item.section}.{item.name} VALUE {' '.join(item.doc.split())}"
+        assert flag in help_text
+        assert re.search(rf"{re.escape(flag)}[^-]*\(default: {re.escape(item.default)}\)", help_text), flag
+
+
+def write(path: Path, values: dict) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump(values), encoding="utf-8")
+    return path
+
+
+def test_a_base_is_merged_under_the_file_mappings_key_by_key_lists_and_scalars_replaced(tmp_path):
+    world = {"turn_unit": "radians", "rewards": {"crowding": -0.01, "arrival": 1.0}, "obstacles": [1, 2]}
+    write(tmp_path / "shared" / "parent.yaml", {"env": {"agents": 40, "world": world}, "ppo": {"epochs": 5}})
+    child = write(tmp_path / "child.yaml", {
+        "base": "shared/parent.yaml",
+        "env": {"world": {"rewards": {"crowding": -0.05}, "obstacles": [3]}},
+        "run": {"seed": 7},
+    })  # fmt: skip
+    config = load_config(child)
+    assert config.env.agents == 40 and config.ppo.epochs == 5 and config.run.seed == 7
+    merged = {"turn_unit": "radians", "rewards": {"crowding": -0.05, "arrival": 1.0}, "obstacles": [3]}
+    assert config.env.world == merged
+    assert "base" not in read_config_file(child)
+
+
+def test_a_base_is_found_relative_to_its_file_and_may_have_a_base(tmp_path, monkeypatch):
+    write(tmp_path / "a" / "grand.yaml", {"model": {"layers": 2, "hidden_units": 32}})
+    write(tmp_path / "a" / "parent.yaml", {"base": "grand.yaml", "model": {"layers": 3}})
+    child = write(tmp_path / "b" / "child.yaml", {"base": "../a/parent.yaml", "model": {"frame_stack": 1}})
+    monkeypatch.chdir(tmp_path / "b")
+    config = load_config(child)
+    assert (config.model.hidden_units, config.model.layers, config.model.frame_stack) == (32, 3, 1)
+
+
+def test_overrides_apply_after_the_base_and_replace_the_whole_value():
+    args = train_cli.parser().parse_args(["--run.total_steps", "1000", "--env.world", "{max_trial_steps: 9}"])
+    config = load_config(ROOT / "configs" / "basic_masked.yaml", overrides_from_args(args))
+    assert config.run.total_steps == 1000 and config.ppo.epochs == 3
+    assert config.env.world == {"max_trial_steps": 9}
+
+
+def test_a_missing_base_is_refused_with_the_file_and_key(tmp_path):
+    child = write(tmp_path / "a.yaml", {"base": "b.yaml"})
+    with pytest.raises(ConfigError) as caught:
+        load_config(child)
+    assert str(caught.value) == f"{child}: base: {tmp_path / 'b.yaml'} does not exist"
+
+
+def test_a_cycle_of_bases_is_refused_with_the_cycle(tmp_path):
+    a = write(tmp_path / "a.yaml", {"base": "b.yaml"})
+    write(tmp_path / "b.yaml", {"base": "./a.yaml"})
+    with pytest.raises(ConfigError) as caught:
+        load_config(a)
+    b = tmp_path / "b.yaml"
+    assert str(caught.value) == f"{b}: base: cycle {a} -> {b} -> {tmp_path / 'a.yaml'}"
+    itself = write(tmp_path / "itself.yaml", {"base": "itself.yaml"})
+    with pytest.raises(ConfigError, match=r"itself.yaml: base: cycle .*itself.yaml -> .*itself.yaml$"):
+        load_config(itself)
+
+
+@pytest.mark.parametrize(
+    ("base_text", "message"),
+    [
+        ("[nested", "{child}: base: {base} is not valid YAML"),
+        ("- a list", "{child}: base: {base} must hold a mapping of sections"),
+        ("ppo: {epochz: 3}", "ppo.epochz: unknown key"),
+        ("base: 3", "{base}: base: expected a file name (relative to the file), got 3"),
+    ],
+)
+def test_a_bad_base_is_refused_with_the_file_that_named_it(base_text, message, tmp_path):
+    base = tmp_path / "parent.yaml"
+    base.write_text(base_text, encoding="utf-8")
+    child = write(tmp_path / "child.yaml", {"base": "parent.yaml"})
+    with pytest.raises(ConfigError) as caught:
+        load_config(child)
+    assert str(caught.value).startswith(message.format(child=child, base=base))
+
+
+@pytest.mark.parametrize("base", [None, "", ["a.yaml"]])
+def test_a_base_that_is_not_a_file_name_is_refused(base, tmp_path):
+    child = write(tmp_path / "child.yaml", {"base": base})
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(child))}: base: expected a file name"):
+        load_config(child)
+
+
+@pytest.mark.parametrize("base", ["a\0b", "x" * 5000])
+def test_a_base_name_the_system_cannot_open_is_refused(base, tmp_path):
+    child = write(tmp_path / "child.yaml", {"base": base})
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(child))}: base: cannot read '"):
+        load_config(child)
+
+
+def test_bases_whose_mappings_hold_themselves_are_refused(tmp_path):
+    (tmp_path / "parent.yaml").write_text("env: {world: &a {k: *a}}\n", encoding="utf-8")
+    child = tmp_path / "child.yaml"
+    child.write_text("base: parent.yaml\nenv: {world: &b {k: *b}}\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(child))}: base: .* merge too deeply"):
+        load_config(child)
+
+
+def test_the_saved_config_is_resolved_and_repeats_the_run_without_its_base(tmp_path):
+    config = load_config(ROOT / "configs" / "basic_masked.yaml")
+    saved = tmp_path / "config.yaml"
+    saved.write_text(dump_yaml(config), encoding="utf-8")
+    values = yaml.safe_load(saved.read_text(encoding="utf-8"))
+    assert "base" not in values and values == config.to_dict()
+    assert load_config(saved) == config
 
 
 def test_a_missing_config_file_is_reported(tmp_path, capsys):

@@ -14,11 +14,10 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-import yaml
 from fuzzing import fuzz, mangled, mutated
 from hypothesis import given
 from hypothesis import strategies as st
-from swarmnav_trainer.config import ConfigError, TrainConfig, load_config
+from swarmnav_trainer.config import ConfigError, TrainConfig, load_config, read_config_file
 
 REPO = Path(__file__).resolve().parents[2]
 FILES = sorted((REPO / "configs").glob("*.yaml"))
@@ -66,7 +65,7 @@ def check(build, source: str) -> None:
 
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
 def test_mutated_config_data_is_refused_by_field_or_accepted(path):
-    original = yaml.safe_load(path.read_text()) or {}
+    original = read_config_file(path)  # its base: merged in
 
     @fuzz(100)
     @given(data=mutated(original, VALUES, NUMBERS, NEW_KEYS))
@@ -79,6 +78,8 @@ def test_mutated_config_data_is_refused_by_field_or_accepted(path):
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
 def test_mangled_config_files_are_refused_by_field_or_accepted(path, tmp_path):
     target = tmp_path / path.name
+    for config in FILES:  # the bases a mangled file may still name
+        (tmp_path / config.name).write_bytes(config.read_bytes())
 
     @fuzz(60)
     @given(data=mangled(path.read_text()))

@@ -155,7 +155,7 @@ class TrainConfig:
             values = {}
         if not isinstance(values, dict):
             raise ConfigError(f"{source}: expected a mapping of sections, got {type(values).__name__}")
-        sections = _section_types()
+        sections = section_types()
         unknown = sorted(set(values) - set(sections), key=repr)  # YAML keys may be of any type
         if unknown:
             raise ConfigError(f"{source}: {unknown_section(unknown[0])}")
@@ -164,7 +164,7 @@ class TrainConfig:
         )
 
 
-def _section_types() -> dict[str, type]:
+def section_types() -> dict[str, type]:
     """Section name → its dataclass, in TrainConfig's field order."""
     return typing.get_type_hints(TrainConfig)
 
@@ -189,13 +189,13 @@ def _known(name: Any, known: list[str]) -> str:
 
 def unknown_section(section: Any) -> str:
     """The message for a section TrainConfig does not have, listing those it has."""
-    return f"unknown section {section!r} {_known(section, list(_section_types()))}"
+    return f"unknown section {section!r} {_known(section, list(section_types()))}"
 
 
 def unknown_key(section: str, key: Any) -> str:
     """The message for a key ``section`` does not have, listing those it has."""
     shown = key if isinstance(key, str) and key.isidentifier() else repr(key)
-    known = [f.name for f in dataclasses.fields(_section_types()[section])]
+    known = [f.name for f in dataclasses.fields(section_types()[section])]
     return f"{section}.{shown}: unknown key {_known(key, known)}"
 
 
@@ -373,10 +373,15 @@ def _resolve(path: Path, label: str, chain: list[tuple[Path, Path]]) -> dict[Any
         raise ConfigError(f"{path}: {BASE_KEY}: expected a file name (relative to the file), got {got}")
     base_path = path.parent / base
     chain = [*chain, (path.resolve(), path)]
-    if base_path.resolve() in {resolved for resolved, _ in chain}:
+    try:
+        resolved, exists = base_path.resolve(), base_path.exists()
+    except (OSError, ValueError) as error:  # a name too long, a NUL byte
+        reason = error.strerror if isinstance(error, OSError) else str(error)
+        raise ConfigError(f"{path}: {BASE_KEY}: cannot read {_show(base)}: {reason}") from None
+    if resolved in {earlier for earlier, _ in chain}:
         cycle = " -> ".join(str(shown) for _, shown in [*chain, (None, base_path)])
         raise ConfigError(f"{path}: {BASE_KEY}: cycle {cycle}")
-    if not base_path.exists():
+    if not exists:
         raise ConfigError(f"{path}: {BASE_KEY}: {base_path} does not exist")
     inherited = _resolve(base_path, f"{path}: {BASE_KEY}", chain)
     try:
@@ -431,7 +436,7 @@ def _kind(hint: Any) -> str:
 def field_docs() -> Iterator[FieldDoc]:
     """Every field of every section, in TrainConfig's order, with its type, default and doc."""
     defaults = TrainConfig().to_dict()
-    for section, section_type in _section_types().items():
+    for section, section_type in section_types().items():
         hints = typing.get_type_hints(section_type)
         for f in dataclasses.fields(section_type):
             default = as_yaml(defaults[section][f.name])
@@ -465,7 +470,7 @@ def _refuse_unknown_overrides(parser: argparse.ArgumentParser) -> None:
                 dotted = word.partition("=")[0].removeprefix("--")
                 section, dot, key = dotted.partition(".")
                 if word.startswith("--") and dot:
-                    if section in _section_types():
+                    if section in section_types():
                         report(f"--{unknown_key(section, key)}")
                     report(f"{word}: {unknown_section(section)}")
         report(message)

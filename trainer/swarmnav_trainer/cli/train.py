@@ -20,12 +20,18 @@ from swarmnav.credentials import CredentialsError, read_pem, resolve_client_toke
 from ..addresses import AddressError, expand_addresses
 from ..checkpoint import read_checkpoint
 from ..config import ConfigError, add_override_arguments, load_config, overrides_from_args
+from ..config_reference import PrintReference
 from ..train import CHECKPOINT_NAME, train
 
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="swarmnav-train", description=__doc__)
     p.add_argument("--config", help="YAML config (default: the paper's Table 1 defaults)")
+    p.add_argument(
+        "--config-reference",
+        action=PrintReference,
+        help="print every config key with its default and doc (Markdown)",
+    )
     p.add_argument(
         "--env",
         action="append",
