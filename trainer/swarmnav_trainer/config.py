@@ -2,7 +2,9 @@
 
 A config has five sections (``env``, ``model``, ``ppo``, ``run``, ``validation``); every field can be set
 in YAML (``ppo: {learning_rate: 1e-4}``) and on the command line
-(``--ppo.learning_rate 1e-4``). Defaults are the paper's Table 1.
+(``--ppo.learning_rate 1e-4``). Defaults are the paper's Table 1. A YAML file may build on
+another with ``base: FILE`` (see `read_config_file`). Each field's doc is given where it is
+defined, ``setting(default, doc)``, and shown by ``--help`` and the config reference.
 """
 
 from __future__ import annotations
