@@ -14,7 +14,7 @@ NAVIGATE_JS = NODE_CLIENT / "examples" / "navigate.js"
 def node_command(*args: str) -> list[str]:
     """``node examples/navigate.js ARGS``; fails clearly when Node or its deps are missing."""
     node = shutil.which("node")
-    assert node, "Node.js is not on PATH (the README's set-up installs Node 20)"
+    assert node, "Node.js is not on PATH (the Node.js client needs Node 20 or later)"
     assert (NODE_CLIENT / "node_modules" / "@grpc" / "grpc-js").is_dir(), (
         "clients/node has no node_modules: run `make install` (npm ci in clients/node)"
     )

@@ -49,7 +49,7 @@ def test_the_schema_check_catches_a_broken_file(compose: dict) -> None:
 
 
 def test_defaults_are_the_container_setup(compose: dict) -> None:
-    """With no variables set the file says what the images and the README say."""
+    """With no variables set the file says what the images and docs/deployment.md say."""
     services = interpolate(compose["services"], {})
     server = dockerfile_stages(REPO / "Dockerfile")["server"]
     image_command = exec_form(server.last("CMD"))

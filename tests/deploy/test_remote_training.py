@@ -1,4 +1,4 @@
-"""The README's remote-training story on loopback: one server, a trainer run and the
+"""docs/deployment.md's remote-training story on loopback: one server, a trainer run and the
 Node.js example connected to it at the same time, all finishing cleanly."""
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ def test_update_gflop_of_the_default_network_counts_its_matrix_products():
     critic = 288 * 256 + 3 * 256 * 256 + 256 * 1
     per_row = 2 * (actor + critic) + 4 * (actor + critic) - 2 * (2 * 288 * 256)
     assert _update_gflop(model, 16384, 4) == pytest.approx(16384 * 4 * per_row / 1e9)
-    assert 190 < _update_gflop(model, 16384, 4) < 200  # README: "about 195 GFLOP"
+    assert 190 < _update_gflop(model, 16384, 4) < 200  # docs/benchmarks.md: "about 195 GFLOP"
 
 
 def test_bench_model_prints_one_json_object(tmp_path, capsys):

@@ -2,7 +2,7 @@
 (tests/viewer/browser_check.mjs) against a real server whose session a thread steps.
 
 `make test` installs both (apt-get chromium; npm ci at the root for playwright-core).
-To refresh the README's screenshot: SWARMNAV_VIEWER_SCREENSHOT=docs/figures/viewer.png.
+To refresh docs/viewer.md's screenshot: SWARMNAV_VIEWER_SCREENSHOT=docs/figures/viewer.png.
 """
 
 from __future__ import annotations
