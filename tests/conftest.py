@@ -25,6 +25,7 @@ import grpc
 import pytest
 from server_command import server_command
 from swarmnav.v1 import simulator_pb2_grpc
+from swarmnav_server.cli.server import ViewedServer
 from swarmnav_server.service import ServerOptions, SimulatorServer
 from swarmnav_server.sim.scenario import Scenario
 
@@ -68,12 +69,17 @@ def stub(channel: grpc.Channel) -> simulator_pb2_grpc.SimulatorServiceStub:
 def make_server() -> Iterator[Callable[..., SimulatorServer]]:
     """Factory: ``make_server(max_sessions=2, ...)`` starts a server with those options.
 
-    ``scenarios=`` replaces the built-in scenarios (a name → `Scenario` mapping).
+    ``scenarios=`` replaces the built-in scenarios (a name → `Scenario` mapping);
+    ``viewer_port=`` adds the browser viewer as ``swarmnav-server --viewer-port`` does
+    (`ViewedServer`: its ``viewer`` attribute).
     """
     started: list[SimulatorServer] = []
 
-    def make(scenarios: Mapping[str, Scenario] | None = None, **options: Any) -> SimulatorServer:
-        running = SimulatorServer(ServerOptions(host=HOST, port=0, **options), scenarios).start()
+    def make(
+        scenarios: Mapping[str, Scenario] | None = None, viewer_port: int | None = None, **options: Any
+    ) -> SimulatorServer:
+        settings = ServerOptions(host=HOST, port=0, **options)
+        running = ViewedServer(settings, scenarios, viewer_port=viewer_port).start()
         started.append(running)
         return running
 

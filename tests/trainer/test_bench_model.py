@@ -1,12 +1,12 @@
-"""`swarmnav-bench model`: the learner's pieces timed on random data of a config's shapes."""
+"""`swarmnav-train-bench model`: the learner's pieces timed on random data of a config's shapes."""
 
 from __future__ import annotations
 
 import json
 
 import pytest
-from swarmnav_server.cli import bench
 from swarmnav_trainer.bench import _update_gflop
+from swarmnav_trainer.cli import bench
 from swarmnav_trainer.config import ModelConfig
 from swarmnav_trainer.model import ActorCritic
 from trainer_configs import tiny_config

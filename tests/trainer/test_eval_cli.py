@@ -28,6 +28,26 @@ def test_eval_json_holds_every_figure(capsys):
     assert total == pytest.approx(1.0)
 
 
+def _refuse_constant(name: str) -> None:
+    raise ValueError(f"not JSON: {name}")
+
+
+def test_eval_json_is_strict_json_when_nothing_arrives(capsys):
+    # one step: no trial ends, so every rate and the EDP have no value (NaN inside)
+    assert eval_cli.main(["--agents", "4", "--trials", "4", "--max-steps", "1", "--json"]) == 0
+    text = capsys.readouterr().out
+    result = json.loads(text, parse_constant=_refuse_constant)  # NaN / Infinity would raise
+    (row,) = result["results"]
+    assert row["trials"] == 0 and row["edp_mean"] is None and row["success_rate"] is None
+
+
+def test_eval_names_the_builtin_scenarios_for_an_unknown_one(capsys):
+    assert eval_cli.main(["--scenario", "basik"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("swarmnav-eval: --scenario: unknown scenario 'basik'") and "Errno" not in err
+    assert "basic" in err and "four_wall" in err
+
+
 def test_eval_refuses_a_bad_agent_list():
     with pytest.raises(SystemExit):
         eval_cli.main(["--agents", "40,x"])

@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 import torch
-from swarmnav_server.cli import bench
 from swarmnav_trainer.checkpoint import read_checkpoint
+from swarmnav_trainer.cli import bench
 from swarmnav_trainer.reporting import PROGRESS_NAME, read_progress
 from swarmnav_trainer.train import BEST_MIN_TRIALS, BEST_NAME, CHECKPOINT_NAME, CONFIG_NAME, train
 from trainer_configs import tiny_config

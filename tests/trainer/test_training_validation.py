@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 import torch
-from swarmnav_server.cli.scenarios import resolve_scenario
 from swarmnav_server.sim.config import WorldConfig
 from swarmnav_server.sim.evaluation import evaluate
 from swarmnav_server.sim.metrics import Outcome, summarize
 from swarmnav_server.sim.observation import observation_size
+from swarmnav_server.sim.scenario import resolve_scenario
 from swarmnav_trainer.checkpoint import load_model, read_checkpoint
 from swarmnav_trainer.cli import train as train_cli
 from swarmnav_trainer.config import ConfigError, TrainConfig
@@ -162,7 +162,7 @@ def test_resume_keeps_the_best_score(server_address, tmp_path):
 
 
 def test_an_unknown_validation_scenario_is_refused_before_anything_is_written(tmp_path, capsys):
-    with pytest.raises(ConfigError, match="validation.scenarios.nowhere"):
+    with pytest.raises(ConfigError, match=r"validation.scenarios.nowhere: unknown .*known: basic, "):
         train(validated(scenarios={"nowhere": 4}), tmp_path / "run", progress=False)
     assert not (tmp_path / "run").exists()
     args = ["--run-dir", str(tmp_path / "cli"), "--validation.every", "5"]

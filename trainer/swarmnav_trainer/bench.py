@@ -1,5 +1,5 @@
-"""`swarmnav-bench train`: trainer throughput (collection + learning) in agent-steps/s;
-`swarmnav-bench model`: where a PPO update's time goes (matrix products, the update, `act`)."""
+"""`swarmnav-train-bench train`: trainer throughput (collection + learning) in agent-steps/s;
+`swarmnav-train-bench model`: where a PPO update's time goes (matrix products, the update, `act`)."""
 
 from __future__ import annotations
 

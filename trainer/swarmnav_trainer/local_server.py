@@ -10,7 +10,7 @@ import threading
 from collections.abc import Sequence
 from types import TracebackType
 
-from swarmnav_server.parent_death import die_with_parent
+from swarmnav.parent_death import die_with_parent
 
 READY_PREFIX = "swarmnav-server listening on "
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from swarmnav_server.cli.scenarios import resolve_scenario
+from swarmnav_server.sim.scenario import resolve_scenario
 
 from .policies import LoadedPolicy, evaluate_policy
 

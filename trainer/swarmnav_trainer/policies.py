@@ -15,6 +15,7 @@ from swarmnav_server.sim.policies import Policy, make_policy
 from swarmnav_server.sim.scenario import Scenario
 
 from .stacking import ObservationStack
+from .worlds import trained_world_config
 
 
 @dataclass(frozen=True)
@@ -117,7 +118,6 @@ def checkpoint_policy(path: str | Path, temperature: float = 0.0, seed: int = 0)
     probable action; T > 0 samples softmax(logits / T) (1 = the trained distribution)."""
     check_temperature(temperature)
     from .checkpoint import load_model, read_checkpoint
-    from .train import trained_world_config
 
     payload = read_checkpoint(path)
     model, config = load_model(payload)

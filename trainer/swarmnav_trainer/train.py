@@ -27,7 +27,6 @@ import grpc
 import numpy as np
 import torch
 from swarmnav import Client, SwarmnavError, UnavailableError
-from swarmnav_server.sim.config import WorldConfig
 
 from .addresses import expand_addresses
 from .advantages import gae
@@ -39,6 +38,7 @@ from .ppo import ppo_update
 from .reporting import Reporter, trial_metrics
 from .rollout import Collector, CollectStats, Rollout, StepError
 from .validation import EDP, SCORE, Validator, is_better
+from .worlds import trained_world_config, world_overrides
 
 CHECKPOINT_NAME = "checkpoint.pt"
 CONFIG_NAME = "config.yaml"
@@ -81,19 +81,6 @@ def session_seed(run_seed: int, update: int, session: int, faults: int = 0) -> i
     those of an earlier reconnect at the same update.
     """
     return (run_seed * 1_000_003 + update * 7_919 + session + faults * FAULT_SEED_STRIDE) % 2**32
-
-
-def world_overrides(config: TrainConfig) -> dict:
-    """The world config fields a run sends with each reset (pure RL also masks a0)."""
-    overrides = dict(config.env.world)
-    if config.run.method == "pure_rl":
-        overrides["mask_a0"] = True
-    return overrides
-
-
-def trained_world_config(config: TrainConfig) -> WorldConfig:
-    """The world a run of ``config`` trains in, for evaluating its policy in-process."""
-    return WorldConfig.from_dict(world_overrides(config))
 
 
 def reset_session(client: Client, config: TrainConfig, seed: int) -> None:

@@ -14,10 +14,9 @@ from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
-from swarmnav_server.cli.scenarios import resolve_scenario
 from swarmnav_server.sim.config import WorldConfig
 from swarmnav_server.sim.metrics import Outcome, summarize
-from swarmnav_server.sim.scenario import Scenario
+from swarmnav_server.sim.scenario import Scenario, resolve_scenario
 
 from .config import ConfigError, TrainConfig
 from .model import ActorCritic

@@ -13,10 +13,9 @@ import sys
 
 import grpc
 from grpc_health.v1 import health_pb2, health_pb2_grpc
+from swarmnav.cli_args import positive_float
 from swarmnav.credentials import CredentialsError, open_channel
 from swarmnav.v1 import simulator_pb2
-
-from .arguments import positive_float
 
 # From the contract, not the service module: a health probe should not import the simulator.
 SERVICE_NAME = simulator_pb2.DESCRIPTOR.services_by_name["SimulatorService"].full_name

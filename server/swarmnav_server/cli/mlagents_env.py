@@ -19,13 +19,13 @@ import signal
 import sys
 from importlib import metadata
 
+from swarmnav.cli_args import dial_port, positive_int
+
 from ..mlagents.communicator import Communicator, CommunicatorError
 from ..mlagents.player import DEFAULT_BEHAVIOR_NAME, Player, PlayerError
 from ..mlagents.settings import EnvSettings
 from ..sim.config import OBSERVATION_PRESETS, ConfigError, WorldConfig
-from ..sim.scenario import ScenarioError
-from .arguments import dial_port, positive_int
-from .scenarios import resolve_scenario
+from ..sim.scenario import ScenarioError, resolve_scenario
 
 EDITOR_PORT = 5004  # UnityEnvironment.DEFAULT_EDITOR_PORT
 LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"

@@ -14,7 +14,9 @@ spreads connections over them, each keeps its own sessions and limits.
 
 ``--viewer-port PORT`` (off by default) also serves the read-only browser viewer on
 ``--host``:PORT, behind the same token and certificate; once ready it prints a second
-line, ``swarmnav-server viewer on URL``.
+line, ``swarmnav-server viewer on URL``. The wiring is here (`ViewedServer`): the service
+does not import the viewer, and the viewer reads the sessions through its own protocol
+(`swarmnav_server.viewer.protocol`), which the service's session store satisfies.
 """
 
 from __future__ import annotations
@@ -23,12 +25,17 @@ import argparse
 import logging
 import os
 import sys
+from collections.abc import Mapping
+
+from swarmnav.cli_args import listen_port, positive_float, positive_int
 
 from ..service.auth import load_tokens
-from ..service.server import ServerOptions, SimulatorServer, is_loopback
+from ..service.server import ServerOptions, SimulatorServer, host_port, is_loopback
 from ..service.server_group import ServerGroup
 from ..service.shutdown_signals import ShutdownSignals
-from .arguments import listen_port, positive_float, positive_int
+from ..sim.config import WorldConfig
+from ..sim.scenario import Scenario
+from ..viewer.http import ViewerServer
 
 DEFAULTS = ServerOptions()
 LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
@@ -84,8 +91,57 @@ def options_from(args: argparse.Namespace) -> ServerOptions:
         tokens=load_tokens(args.token_file, os.environ),
         tls_cert=args.tls_cert,
         tls_key=args.tls_key,
-        viewer_port=args.viewer_port,
     )
+
+
+class ViewedServer(SimulatorServer):
+    """A `SimulatorServer` with the browser viewer of its sessions on ``viewer_port`` of its
+    host (0: any free port; None: no viewer), behind the same tokens and certificate.
+
+    Args:
+        options, scenarios, default_config: as `SimulatorServer`'s.
+        viewer_port: the viewer's port.
+    """
+
+    def __init__(
+        self,
+        options: ServerOptions,
+        scenarios: Mapping[str, Scenario] | None = None,
+        default_config: WorldConfig | None = None,
+        viewer_port: int | None = None,
+    ) -> None:
+        super().__init__(options, scenarios, default_config)
+        self.viewer_port = viewer_port
+        self.viewer: ViewerServer | None = None
+
+    def start(self) -> ViewedServer:
+        """Bind and serve the viewer, then the server (`SimulatorServer.start`).
+
+        Raises:
+            RuntimeError: the viewer's address or the server's cannot be bound.
+        """
+        if self.viewer_port is not None:
+            o = self.options
+            try:
+                self.viewer = ViewerServer(
+                    self.sessions, o.host, self.viewer_port, o.tokens, o.tls_cert, o.tls_key
+                ).start()
+            except OSError as exc:
+                target = host_port(o.host, self.viewer_port)
+                raise RuntimeError(f"viewer: cannot bind {target}: {exc}") from None
+        try:
+            super().start()
+        except BaseException:
+            if self.viewer is not None:
+                self.viewer.stop()
+            raise
+        return self
+
+    def stop(self, grace: float | None = None) -> None:
+        """Stop the viewer (its streams end), then the server gracefully."""
+        if self.viewer is not None:
+            self.viewer.stop()
+        super().stop(grace)
 
 
 def exposure_warning(options: ServerOptions, address: str) -> str | None:
@@ -108,13 +164,20 @@ def exposure_warning(options: ServerOptions, address: str) -> str | None:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format=LOG_FORMAT)
+    if args.viewer_port is not None and args.processes > 1:
+        print(
+            "swarmnav-server: --viewer-port: the viewer shows the sessions of one process; "
+            f"it needs --processes 1, not {args.processes}",
+            file=sys.stderr,
+        )
+        return 1
     signals = ShutdownSignals()
     try:
         options = options_from(args)
         if args.processes > 1:
-            server: SimulatorServer | ServerGroup = ServerGroup(options, args.processes).start()
+            server: ViewedServer | ServerGroup = ServerGroup(options, args.processes).start()
         else:
-            server = SimulatorServer(options).start()
+            server = ViewedServer(options, viewer_port=args.viewer_port).start()
     except (RuntimeError, OSError, ValueError) as exc:
         print(f"swarmnav-server: {exc}", file=sys.stderr)
         return 1
@@ -122,7 +185,7 @@ def main(argv: list[str] | None = None) -> int:
     if warning:
         print(warning, file=sys.stderr, flush=True)
     print(f"swarmnav-server listening on {server.address}", flush=True)
-    if isinstance(server, SimulatorServer) and server.viewer is not None:
+    if isinstance(server, ViewedServer) and server.viewer is not None:
         print(f"swarmnav-server viewer on {server.viewer.url}", flush=True)
     received = signals.wait()
     logging.getLogger(__name__).info("%s received, shutting down", received.name)

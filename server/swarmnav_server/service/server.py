@@ -6,9 +6,9 @@ after ``shutdown_grace_seconds`` are calls still open (idle streams) cancelled.
 
 Security, both optional: with ``ServerOptions.tokens`` every rpc but the health service
 needs a shared token (`auth`), and each session belongs to the token that created it;
-with ``tls_cert`` and ``tls_key`` the port speaks TLS only. With ``viewer_port`` a
-read-only browser viewer (`swarmnav_server.viewer`) serves on that port of the same host,
-behind the same tokens and certificate.
+with ``tls_cert`` and ``tls_key`` the port speaks TLS only. The browser viewer
+(`swarmnav_server.viewer`) reads `SimulatorServer.sessions`; ``swarmnav-server`` wires it
+(`swarmnav_server.cli.server`): the service does not know of it.
 """
 
 from __future__ import annotations
@@ -32,7 +32,6 @@ from swarmnav.v1 import simulator_pb2
 from ..sim.config import WorldConfig
 from ..sim.scenario import Scenario, builtin_scenarios
 from ..sim.warmup import warm_up_kernels
-from ..viewer.http import ViewerServer
 from .auth import AuthInterceptor, Tokens, owner_of
 from .convert import Limits
 from .servicer import SimulatorServicer, add_to_server
@@ -60,8 +59,6 @@ class ServerOptions:
     tokens: Tokens | None = field(default=None, compare=False)
     tls_cert: str | None = None  # PEM certificate chain; with tls_key, the port speaks TLS only
     tls_key: str | None = None  # PEM private key of tls_cert
-    #: The browser viewer's port on ``host`` (0: any free port); None = no viewer.
-    viewer_port: int | None = None
     #: Bind with SO_REUSEPORT, sharing the port with the other processes of a
     #: `ServerGroup`; off, a port already in use is refused.
     share_port: bool = False
@@ -185,7 +182,6 @@ class SimulatorServer:
             (SERVICE_NAME, health.SERVICE_NAME, reflection.SERVICE_NAME), self._grpc
         )
         self.port = 0
-        self.viewer: ViewerServer | None = None
         self._stopped = threading.Event()
 
     @property
@@ -209,16 +205,6 @@ class SimulatorServer:
             self.port = self._grpc.add_secure_port(target, self._credentials)
         if not self.port:
             raise RuntimeError(f"cannot bind {target}")
-        if self.options.viewer_port is not None:
-            try:
-                self.viewer = ViewerServer(
-                    self.sessions, self.options.host, self.options.viewer_port, self.options.tokens,
-                    self.options.tls_cert, self.options.tls_key,
-                ).start()  # fmt: skip
-            except OSError as exc:
-                self._grpc.stop(None)
-                target = host_port(self.options.host, self.options.viewer_port)
-                raise RuntimeError(f"viewer: cannot bind {target}: {exc}") from None
         log.info("simulator kernels ready in %.1f s", warm_up_kernels())
         self._grpc.start()
         self.sessions.start_reaper()
@@ -236,8 +222,6 @@ class SimulatorServer:
         if self._stopped.is_set():
             return
         self._stopped.set()
-        if self.viewer is not None:
-            self.viewer.stop()
         self.health.enter_graceful_shutdown()
         self.draining.set()
         wait = self.options.shutdown_grace_seconds if grace is None else grace

@@ -27,7 +27,8 @@ from dataclasses import replace
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 
-from ..parent_death import die_with_parent
+from swarmnav.parent_death import die_with_parent
+
 from .server import ServerOptions, SimulatorServer, host_port
 from .shutdown_signals import ShutdownSignals
 
@@ -102,18 +103,12 @@ class ServerGroup:
         startup_timeout_s: how long one process may take to get ready.
 
     Raises:
-        ValueError: ``processes`` < 1, or a viewer asked of more than one process (it
-            would show one process's sessions only).
+        ValueError: ``processes`` < 1.
     """
 
     def __init__(self, options: ServerOptions, processes: int, startup_timeout_s: float = 180.0) -> None:
         if processes < 1:
             raise ValueError(f"processes: must be >= 1, got {processes}")
-        if options.viewer_port is not None and processes > 1:
-            raise ValueError(
-                "--viewer-port: the viewer shows the sessions of one process; "
-                f"it needs --processes 1, not {processes}"
-            )
         self.options = replace(options, share_port=True)
         self.processes = processes
         self.startup_timeout_s = startup_timeout_s

@@ -665,3 +665,20 @@ class _Reader:
                 )
             )
         return GroupsSpawn(tuple(groups))
+
+
+def resolve_scenario(name: str) -> Scenario:
+    """A built-in scenario by name (`builtin_scenarios`), else the YAML file at path ``name``.
+
+    Raises:
+        ScenarioError: ``name`` is neither a built-in scenario nor a file (the message lists
+            the built-in names), or the file is not a valid scenario.
+        OSError: the file exists but cannot be read.
+    """
+    scenarios = builtin_scenarios()
+    if name in scenarios:
+        return scenarios[name]
+    if not Path(name).is_file():
+        known = ", ".join(sorted(scenarios))
+        raise ScenarioError(f"unknown scenario {name!r}: not a built-in one (known: {known}) nor a file")
+    return load_scenario(name)

@@ -42,15 +42,12 @@ from http import HTTPStatus
 from http.cookies import CookieError, SimpleCookie
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
-from typing import TYPE_CHECKING, Any
+from typing import Any
 from urllib.parse import parse_qs, unquote, urlencode, urlsplit
 
 from ..sim.kinematics import ACTION_NAMES
 from .frames import FrameFeed, Scene, Watch, frame_json, scene_json
-
-if TYPE_CHECKING:
-    from ..service.auth import Tokens
-    from ..service.sessions import Session, SessionStore
+from .protocol import SessionSource, TokenCheck, ViewedSession
 
 log = logging.getLogger(__name__)
 
@@ -81,34 +78,34 @@ SECURITY_HEADERS = {
 class Feeds:
     """The frame feeds of the sessions being watched, and the session aliases."""
 
-    def __init__(self, store: SessionStore) -> None:
+    def __init__(self, store: SessionSource) -> None:
         self.store = store
         self._key = secrets.token_bytes(32)
         self._feeds: dict[str, FrameFeed] = {}
         self._lock = threading.Lock()
 
-    def alias(self, session: Session) -> str:
+    def alias(self, session: ViewedSession) -> str:
         return hmac.new(self._key, session.id.encode(), hashlib.sha256).hexdigest()[:20]
 
-    def visible(self, owner: str) -> list[Session]:
+    def visible(self, owner: str) -> list[ViewedSession]:
         """The ready sessions of ``owner`` ("" without authentication)."""
         return [s for s in self.store.open_sessions() if s.owner == owner and s.world is not None]
 
-    def find(self, alias: str, owner: str) -> Session | None:
+    def find(self, alias: str, owner: str) -> ViewedSession | None:
         for session in self.visible(owner):
             if hmac.compare_digest(self.alias(session), alias):
                 return session
         return None
 
-    def is_open(self, session: Session) -> bool:
+    def is_open(self, session: ViewedSession) -> bool:
         return any(s is session for s in self.store.open_sessions())
 
-    def watchers(self, session: Session) -> int:
+    def watchers(self, session: ViewedSession) -> int:
         feed = self._feeds.get(session.id)
         return len(feed._watches) if feed is not None else 0
 
     @contextmanager
-    def watch(self, session: Session, world: int, agent: int) -> Iterator[tuple[FrameFeed, Watch]]:
+    def watch(self, session: ViewedSession, world: int, agent: int) -> Iterator[tuple[FrameFeed, Watch]]:
         """Watch ``world`` of ``session``: the first viewer makes the feed its observer."""
         with self._lock:
             feed = self._feeds.setdefault(session.id, FrameFeed())
@@ -194,7 +191,7 @@ class _HTTPServer6(_HTTPServer):
 
 
 class ViewerServer:
-    """The browser viewer of a `SessionStore` on ``host:port`` (0: any free port).
+    """The browser viewer of a server's sessions (a `SessionSource`) on ``host:port`` (0: any free port).
 
     Args:
         tokens: the gRPC server's tokens; None = open, as the gRPC port is.
@@ -203,10 +200,10 @@ class ViewerServer:
 
     def __init__(
         self,
-        store: SessionStore,
+        store: SessionSource,
         host: str = "127.0.0.1",
         port: int = 0,
-        tokens: Tokens | None = None,
+        tokens: TokenCheck | None = None,
         tls_cert: str | None = None,
         tls_key: str | None = None,
     ) -> None:
@@ -431,7 +428,7 @@ class _Handler(BaseHTTPRequestHandler):
         finally:
             self.viewer.streams.release()
 
-    def _pump(self, session: Session, feed: FrameFeed, handle: Watch, period: float) -> None:
+    def _pump(self, session: ViewedSession, feed: FrameFeed, handle: Watch, period: float) -> None:
         """Send the newest frame every ``period`` s until the session or the server goes."""
         feeds, stopping = self.viewer.feeds, self.viewer.stopping
         epoch, scene = -1, None

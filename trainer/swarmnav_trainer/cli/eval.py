@@ -8,15 +8,15 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
-from swarmnav_server.cli.arguments import non_negative_float, positive_int
-from swarmnav_server.cli.scenarios import resolve_scenario
+from swarmnav import strict_json
+from swarmnav.cli_args import positive_int
 from swarmnav_server.sim.evaluation import EvaluationResult, markdown_table
 from swarmnav_server.sim.policies import POLICY_NAMES
+from swarmnav_server.sim.scenario import resolve_scenario
 from swarmnav_server.sim.world import World
 
 from ..policies import (
@@ -26,6 +26,8 @@ from ..policies import (
     evaluate_policy,
     with_moves_masked,
 )
+from .extra import needs_trainer_extra
+from .protocol import add_protocol_arguments
 
 
 def agent_counts(text: str) -> list[int]:
@@ -45,26 +47,8 @@ def parser() -> argparse.ArgumentParser:
     which.add_argument("--policy", choices=POLICY_NAMES, help="a built-in policy (default navigate)")
     p.add_argument("--scenario", default="basic", help="built-in name or a YAML file")
     p.add_argument("--agents", type=agent_counts, default=None, help="N, or a list: 40,80,120")
-    p.add_argument("--trials", type=positive_int, default=2000, help="trials per N")
     p.add_argument("--worlds", type=positive_int, default=1)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--max-steps", type=positive_int, default=1_000_000, help="give up after this many steps")
-    acting = p.add_mutually_exclusive_group()
-    acting.add_argument(
-        "--temperature", type=non_negative_float, default=0.0, metavar="T",
-        help="checkpoint actions: 0 = the most probable (default); T > 0 samples "
-        "softmax(logits / T)",
-    )  # fmt: skip
-    acting.add_argument(
-        "--sample", action="store_const", const=1.0, dest="temperature",
-        help="sample the trained distribution (= --temperature 1)",
-    )  # fmt: skip
-    p.add_argument("--mask-blocked-moves", action="store_true",
-                   help="mask a2 / a5 where they would hit a static obstacle (the world option "
-                   "mask_blocked_moves), on top of the policy's world config")  # fmt: skip
-    p.add_argument("--mask-contact-moves", action="store_true",
-                   help="mask a0 / a2 / a5 where they could end in contact with another agent "
-                   "(the world option mask_contact_moves), on top of the policy's world config")  # fmt: skip
+    add_protocol_arguments(p, trials=2000, max_steps=1_000_000)
     p.add_argument(
         "--out", help="folder for results.csv/json and PNGs (trajectories, crowdedness, learning curve)"
     )
@@ -126,7 +110,7 @@ def write_outputs(
         writer.writeheader()
         writer.writerows(rows)
     document = {"policy": policy.name, "scenario": scenario.name, "results": rows}
-    (out / "results.json").write_text(json.dumps(document, indent=2), encoding="utf-8")
+    (out / "results.json").write_text(strict_json.dumps(document, indent=2), encoding="utf-8")
     layout, positions, ends = record_episode(policy, scenario, results[0].agent_count, 400, seed)
     title = f"{policy.name}, {scenario.name}"
     plot_trajectories(
@@ -157,10 +141,15 @@ def render_episode(args: argparse.Namespace, policy: LoadedPolicy, scenario) -> 
     return 0
 
 
+@needs_trainer_extra("swarmnav-eval")
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         scenario = resolve_scenario(args.scenario)
+    except (ValueError, OSError) as error:
+        print(f"swarmnav-eval: --scenario: {error}", file=sys.stderr)
+        return 2
+    try:
         policy = load_policy(args)
     except (ValueError, OSError) as error:
         print(f"swarmnav-eval: {error}", file=sys.stderr)
@@ -174,7 +163,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.out:
         write_outputs(Path(args.out), policy, scenario, results, args.seed)
     if args.json:
-        print(json.dumps({"policy": policy.name, "scenario": scenario.name, "results": result_rows(results)}))
+        document = {"policy": policy.name, "scenario": scenario.name, "results": result_rows(results)}
+        print(strict_json.dumps(document))
     else:
         print(f"policy {policy.name}, scenario {scenario.name}")
         print(markdown_table(results))

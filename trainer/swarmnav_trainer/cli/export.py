@@ -6,14 +6,17 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..checkpoint import export_policy
+from .extra import needs_trainer_extra
 
 
+@needs_trainer_extra("swarmnav-export")
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="swarmnav-export", description=__doc__)
     p.add_argument("checkpoint", help="a swarmnav-train checkpoint.pt")
     p.add_argument("target", help="where to write the policy")
     args = p.parse_args(argv)
+    from ..checkpoint import export_policy  # torch: the trainer extra (--help works without it)
+
     try:
         export_policy(args.checkpoint, args.target)
     except ValueError as error:

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
-from swarmnav_server.cli.arguments import non_negative_float, positive_int
+from swarmnav import strict_json
 
 from ..paper import PAPER, markdown, measure
 from ..policies import (
@@ -17,6 +16,8 @@ from ..policies import (
     masked_suffix,
     with_moves_masked,
 )
+from .extra import needs_trainer_extra
+from .protocol import add_protocol_arguments
 
 
 def parser() -> argparse.ArgumentParser:
@@ -30,18 +31,7 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--navigate", action="store_true", help="add the built-in navigate policy")
     p.add_argument("--scenario", action="append", default=None, help="only these scenarios")
-    p.add_argument("--trials", type=positive_int, default=20000, help="trials per row (the paper's protocol)")
-    p.add_argument("--max-steps", type=positive_int, default=200_000, help="steps per row at most")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--temperature", type=non_negative_float, default=0.0, metavar="T",
-                   help="checkpoint actions: 0 = the most probable (default); T > 0 samples "
-                   "softmax(logits / T)")
-    p.add_argument("--mask-blocked-moves", action="store_true",
-                   help="mask a2 / a5 where they would hit a static obstacle (the world option "
-                   "mask_blocked_moves), on top of each policy's world config")
-    p.add_argument("--mask-contact-moves", action="store_true",
-                   help="mask a0 / a2 / a5 where they could end in contact with another agent "
-                   "(the world option mask_contact_moves), on top of each policy's world config")
+    add_protocol_arguments(p, trials=20000, max_steps=200_000)
     p.add_argument("--json", help="also write every figure to this JSON file")
     return p  # fmt: skip
 
@@ -56,6 +46,7 @@ def row_name(name: str, args: argparse.Namespace, tempered: bool) -> str:
     return ", ".join(parts)
 
 
+@needs_trainer_extra("swarmnav-tables")
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     policies: dict[str, LoadedPolicy] = {}
@@ -87,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
         document[scenario] = measured
         print(markdown(scenario, measured), end="\n\n", flush=True)
     if args.json:
-        Path(args.json).write_text(json.dumps(document, indent=2), encoding="utf-8")
+        Path(args.json).write_text(strict_json.dumps(document, indent=2), encoding="utf-8")
     return 0
 
 

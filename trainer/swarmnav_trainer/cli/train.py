@@ -18,9 +18,8 @@ from swarmnav import SwarmnavError
 from swarmnav.credentials import CredentialsError, read_pem, resolve_client_token
 
 from ..addresses import AddressError, expand_addresses
-from ..checkpoint import read_checkpoint
 from ..config import ConfigError, add_override_arguments, load_config, overrides_from_args
-from ..train import CHECKPOINT_NAME, train
+from .extra import needs_trainer_extra
 
 
 def parser() -> argparse.ArgumentParser:
@@ -100,6 +99,7 @@ class _StopOnSignal:
         return self.received is not None
 
 
+@needs_trainer_extra("swarmnav-train")
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     stop = _StopOnSignal()
@@ -115,6 +115,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run(args: argparse.Namespace, stop: _StopOnSignal) -> int:
+    # torch comes with the trainer extra: imported here, so --help works without it
+    from ..checkpoint import read_checkpoint
+    from ..train import CHECKPOINT_NAME, train
+
     overrides = overrides_from_args(args)
     try:
         if args.resume:

@@ -1,4 +1,9 @@
-"""argparse value types shared by the commands: each names the rule it checks."""
+"""argparse value types and flags shared by the server's and the trainer's commands.
+
+They live in the client package because it is the one layer every command may import
+(it imports only the standard library, grpc, numpy and its own stubs); each type names
+the rule it checks.
+"""
 
 from __future__ import annotations
 
@@ -41,3 +46,14 @@ def dial_port(text: str) -> int:
     if not 1 <= value <= 65535:
         raise argparse.ArgumentTypeError(f"must be in [1, 65535], got {text}")
     return value
+
+
+def add_json_flag(parser: argparse.ArgumentParser) -> None:
+    """``--json``: print one JSON object (strict: see `swarmnav.strict_json`) instead of a report.
+
+    The group every ``swarmnav-bench`` and ``swarmnav-train-bench`` subcommand has.
+    """
+    group = parser.add_argument_group("output")
+    group.add_argument(
+        "--json", action="store_true", help="print one JSON object (NaN and infinities as null)"
+    )

@@ -1,4 +1,8 @@
-"""Ask Linux to signal this process when its parent exits, however it exits (PR_SET_PDEATHSIG)."""
+"""Ask Linux to signal this process when its parent exits, however it exits (PR_SET_PDEATHSIG).
+
+Used by the server's process group and by the trainer's local server; it lives in the client
+package, the one layer both may import (standard library only).
+"""
 
 from __future__ import annotations
 

@@ -1,0 +1,64 @@
+"""`swarmnav-train-bench`: the trainer's benchmarks (the trainer extra: torch).
+
+``train``: trainer agent-steps/s, collection + PPO updates against servers (default: a local
+one); ``model``: one PPO update, its matrix products and ``act``, in-process on random data
+of a config's shapes. The simulator's and the server's benchmarks are ``swarmnav-bench``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from swarmnav import strict_json
+from swarmnav.cli_args import add_json_flag, positive_int
+
+from ..config import load_config
+from .extra import needs_trainer_extra
+
+
+def add_config(p: argparse.ArgumentParser) -> None:
+    """--config: the run whose shapes are timed (both subcommands)."""
+    p.add_argument("--config", default=None, help="trainer YAML config (default: the paper's)")
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="swarmnav-train-bench", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    train = sub.add_parser("train", help="trainer agent-steps/s, collection + PPO updates")
+    add_config(train)
+    train.add_argument("--env", action="append", default=[], metavar="HOST:PORT",
+                       help="servers to collect from (default: a local one)")
+    train.add_argument("--updates", type=positive_int, default=20,
+                       help="updates measured, after 3 of warm-up")
+    add_json_flag(train)
+    model = sub.add_parser("model", help="one PPO update, matrix products and act, in-process")
+    add_config(model)
+    model.add_argument("--repeats", type=positive_int, default=3,
+                       help="timed updates: their median is printed, and the fastest")
+    add_json_flag(model)
+    return p  # fmt: skip
+
+
+@needs_trainer_extra("swarmnav-train-bench")
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    from .. import bench  # torch: imported here, so --help works without the trainer extra
+
+    try:
+        config = load_config(args.config)
+    except (ValueError, OSError) as error:  # ConfigError: the message names --config
+        print(f"swarmnav-train-bench: {error}", file=sys.stderr)
+        return 2
+    if args.command == "train":
+        result = bench.measure_training(config, args.env, args.updates)
+        text = bench.report(result)
+    else:
+        result = bench.measure_model(config, args.repeats)
+        text = bench.report_model(result)
+    print(strict_json.dumps(result) if args.json else text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
