@@ -36,8 +36,10 @@ $(CHROMIUM):
 
 install: $(STAMP) $(NODE_STAMP) $(NODE_CLIENT_STAMP)
 
+# ruff, the import layers (import-linter's contracts in pyproject.toml), the protos.
 lint: install
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/lint-imports
 	node_modules/.bin/buf lint
 
 proto: install
