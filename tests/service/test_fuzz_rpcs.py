@@ -28,7 +28,7 @@ from swarmnav.tensors import from_tensor, to_tensor
 from swarmnav.v1 import simulator_pb2 as pb
 from swarmnav.v1 import simulator_pb2_grpc, tensor_pb2
 from swarmnav_server.service import ServerOptions, SimulatorServer
-from swarmnav_server.service.convert import MAX_INLINE_SCENARIO_BYTES
+from swarmnav_server.service.requests import MAX_INLINE_SCENARIO_BYTES
 
 pytestmark = pytest.mark.timeout(240)
 

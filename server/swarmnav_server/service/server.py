@@ -34,9 +34,9 @@ from ..sim.scenario import Scenario, builtin_scenarios
 from ..sim.warmup import warm_up_kernels
 from ..viewer.http import ViewerServer
 from .auth import AuthInterceptor, Tokens, owner_of
-from .convert import Limits
 from .servicer import SimulatorServicer, add_to_server
 from .sessions import SessionStore
+from .spec import Limits
 
 log = logging.getLogger(__name__)
 

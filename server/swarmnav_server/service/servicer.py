@@ -23,9 +23,9 @@ from swarmnav.v1 import simulator_pb2_grpc
 
 from ..sim.config import WorldConfig
 from ..sim.scenario import Scenario
-from . import convert
-from .convert import Limits, RequestError
+from .requests import RequestError, invalid, reset_params
 from .sessions import SessionStore
+from .spec import Limits, get_spec_response, scenario_info
 
 log = logging.getLogger(__name__)
 
@@ -49,7 +49,7 @@ class Undecodable:
     reason: str
 
     def refusal(self) -> RequestError:
-        return convert.invalid(f"request: not a valid {self.message_type} message ({self.reason})")
+        return invalid(f"request: not a valid {self.message_type} message ({self.reason})")
 
 
 def _deserializer(message_type: type) -> Callable[[bytes], Any]:
@@ -140,12 +140,12 @@ class SimulatorServicer(simulator_pb2_grpc.SimulatorServiceServicer):
         self._limits = limits
         self._draining = draining
         self._owner_of = owner_of
-        self._spec = convert.get_spec_response(
+        self._spec = get_spec_response(
             server_version, default_config, list(self._scenarios), limits
         )
         self._listing = pb.ListScenariosResponse(
             scenarios=[
-                convert.scenario_info(self._scenarios[name], definitions.get(name, ""))
+                scenario_info(self._scenarios[name], definitions.get(name, ""))
                 for name in sorted(self._scenarios)
             ]
         )
@@ -164,7 +164,7 @@ class SimulatorServicer(simulator_pb2_grpc.SimulatorServiceServicer):
 
     def Reset(self, request: pb.ResetRequest, context: grpc.ServicerContext) -> pb.ResetResponse:
         with self._refusals(context):
-            params = convert.reset_params(
+            params = reset_params(
                 request, self._scenarios, self._default_config, self._limits
             )
             return self._store.reset(params, request.session_id, self._owner_of(context))
@@ -189,7 +189,7 @@ class SimulatorServicer(simulator_pb2_grpc.SimulatorServiceServicer):
                 if session_id is None:
                     session_id = request.session_id
                 elif request.session_id != session_id:
-                    raise convert.invalid(
+                    raise invalid(
                         f"session_id: {request.session_id[:64]!r} differs from {session_id!r}, "
                         "the session this stream started with"
                     )

@@ -24,14 +24,9 @@ from swarmnav.v1 import simulator_pb2 as pb
 
 from ..sim.spawning import SpawnError
 from ..sim.world import MASKED_BY_LAST_STEP, StepBatch, World
-from .convert import (
-    ActionDecoder,
-    BatchEncoder,
-    RequestError,
-    ResetParams,
-    behavior_spec,
-    public_message,
-)
+from .encoding import BatchEncoder
+from .requests import ActionDecoder, RequestError, ResetParams, public_message
+from .spec import behavior_spec
 
 log = logging.getLogger(__name__)
 
@@ -48,7 +43,7 @@ class Session:
         self.last_used = clock()
         self._world: World | None = None
         self._encoder: BatchEncoder | None = None
-        self._decoder = ActionDecoder(np.zeros(0, np.int32), np.zeros((0, 6), bool))
+        self._decoder = ActionDecoder(np.zeros(0, np.int32), np.zeros((0, 0), bool))
         self._step_index = 0
         self._broken = ""
         #: Called under the lock after each reset and step as (world, batch, actions or None,
@@ -88,7 +83,7 @@ class Session:
             spec = behavior_spec(fields, params.observation_dtype, world.spec.action_names)
             response.session_id = self.id
             response.behavior_spec.CopyFrom(spec)
-            encoder.write(batch, 0, response.batch)
+            response.batch.MergeFromString(encoder.encode(batch, 0))
             self._world, self._encoder = world, encoder
             self._step_index = 0
             self._broken = ""
@@ -118,11 +113,15 @@ class Session:
                     grpc.StatusCode.FAILED_PRECONDITION,
                     f"session_id: session {self.id} cannot step: {reason}; call Reset first",
                 )
-            acts = self._decoder(actions)
+            decoder = self._decoder
+            acts = decoder(actions)
             try:
-                batch = world.step(acts)
+                batch = world.step(acts)  # checks the values against the range and the mask
             except ValueError as exc:  # World.step validates before it mutates anything
-                raise RequestError(grpc.StatusCode.INVALID_ARGUMENT, f"actions.{exc}") from None
+                refusal = decoder.refusal(actions, acts)
+                if refusal is None:
+                    refusal = RequestError(grpc.StatusCode.INVALID_ARGUMENT, f"actions.{exc}")
+                raise refusal from None
             except BaseException as exc:
                 self._break(exc)
                 raise
