@@ -8,13 +8,10 @@ reset); each accepted key overrides one setting from the next reset on
 - ``seed``: the seed of the next reset (an integer >= 0); later resets draw from it;
 - ``arena_size``: the side of the square arena;
 - ``sensor_range``: ``ray_range``, the rays' reach;
-- a `WorldConfig` number by its name: ``agent_radius``, ``speed``, ``turn_rate``,
-  ``max_trial_steps``, ``safe_distance``, ``arrival_radius``, ``ray_range``,
-  ``nav_margin``, ``min_trip_length``; ``mask_a0``: 1 = pure RL, 0 = hybrid;
-  ``mask_blocked_moves``: 1 masks a2 / a5 where they would hit a static obstacle;
-  ``mask_contact_moves``: 1 masks a0 / a2 / a5 where they could end in contact with an agent;
-- ``reward_navigation``, ``reward_collision``, ``reward_arrival``, ``reward_step``,
-  ``reward_crowding``.
+- a `WorldConfig` number or flag by its name (every field but those in `NOT_PARAMETERS`),
+  e.g. ``speed``, ``max_trial_steps``, ``mask_a0`` (flags: 1 = on, 0 = off; ``mask_a0`` 1
+  is pure RL, 0 hybrid);
+- ``reward_<term>`` for each `RewardConfig` term: ``reward_navigation``, ``reward_step``, ...
 
 ``ray_count`` and the observation preset are not parameters: they change the
 observation's shape, which ML-Agents fixes when the behavior first appears.
@@ -24,18 +21,36 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from dataclasses import dataclass
 from typing import Any
 
 from ..sim.config import RewardConfig, WorldConfig
 from ..sim.scenario import Scenario
 
-_CONFIG_FLOATS = (
-    "agent_radius", "speed", "turn_rate", "safe_distance", "arrival_radius", "ray_range",
-    "nav_margin", "min_trip_length",
-)  # fmt: skip
-_CONFIG_INTS = ("max_trial_steps",)
-_CONFIG_FLAGS = ("mask_a0", "mask_blocked_moves", "mask_contact_moves")  # 0 or 1
+#: `WorldConfig` fields that are not parameters, with the reason.
+NOT_PARAMETERS = {
+    "ray_count": "it changes the observation's shape, fixed when the behavior first appears",
+    "observation": "it changes the observation's shape, fixed when the behavior first appears",
+    "turn_unit": "a name, not a number (turn_rate is read in the configured unit)",
+    "rewards": "set term by term as reward_<term>",
+}
+
+
+def _config_parameters(kind: Any) -> tuple[str, ...]:
+    """The `WorldConfig` fields (less `NOT_PARAMETERS`) of type ``kind``: bool, int or float."""
+    types = typing.get_type_hints(WorldConfig)
+    kinds = {bool: bool, int: int, float: float, float | None: float}
+    fields = [f.name for f in dataclasses.fields(WorldConfig) if f.name not in NOT_PARAMETERS]
+    unknown = [name for name in fields if types[name] not in kinds]
+    if unknown:  # a new field: make it a parameter of one of these kinds, or list it above
+        raise TypeError(f"WorldConfig.{unknown[0]}: no parameter kind for {types[unknown[0]]}")
+    return tuple(name for name in fields if kinds[types[name]] is kind)
+
+
+_CONFIG_FLOATS = _config_parameters(float)
+_CONFIG_INTS = _config_parameters(int)
+_CONFIG_FLAGS = _config_parameters(bool)  # 0 or 1
 _REWARD_PREFIX = "reward_"
 _ALIASES = {"sensor_range": "ray_range"}
 MAX_SEED = 2**32 - 1
