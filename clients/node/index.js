@@ -4,14 +4,13 @@ const { SwarmnavClient } = require('./lib/client');
 const { StepStream } = require('./lib/stream');
 const { SwarmnavError } = require('./lib/errors');
 const { DEFAULT_PROTO_DIR, loadProtocol } = require('./lib/proto');
-const { ACTION_COUNT, TensorError, decodeTensor, encodeActions, encodeAgentIds, halfToFloat } = require('./lib/tensors');
+const { TensorError, decodeTensor, encodeActions, encodeAgentIds, halfToFloat } = require('./lib/tensors');
 
 module.exports = {
   SwarmnavClient,
   StepStream,
   SwarmnavError,
   TensorError,
-  ACTION_COUNT,
   DEFAULT_PROTO_DIR,
   loadProtocol,
   decodeTensor,

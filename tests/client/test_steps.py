@@ -153,3 +153,13 @@ def test_trial_records_have_one_dtype_in_the_client_and_the_simulator():
     assert TRIAL_DTYPE == SIM_TRIAL_DTYPE
     assert TRIAL_DTYPE.names == ("agent_id", "start", "goal", "shortest_length", "travelled_distance",
                                  "step_count", "outcome")  # fmt: skip
+
+
+def test_outcome_is_the_wire_enum_and_agrees_with_the_simulator():
+    from swarmnav_server.sim.metrics import Outcome as SimOutcome
+
+    assert {f"OUTCOME_{o.name}": int(o) for o in Outcome} == {
+        name: number for name, number in pb.Outcome.items() if number != pb.OUTCOME_UNSPECIFIED
+    }
+    assert {o.name: int(o) for o in Outcome} == {o.name: int(o) for o in SimOutcome}
+    assert batch_from_proto(_batch()).terminal[3].outcome is Outcome.ARRIVED

@@ -12,10 +12,18 @@ import pytest
 from swarmnav import Client, InvalidArgumentError, NotFoundError, SwarmnavError
 from swarmnav.client import _check_actions, _reset_request, _step_request
 from swarmnav.errors import error_from_status
+from swarmnav.steps import behavior_spec_from_proto
 from swarmnav.tensors import from_tensor
+from swarmnav.v1 import simulator_pb2 as pb
 from swarmnav.v1 import tensor_pb2
 
 CLIENT_DIR = Path(__file__).resolve().parents[2] / "clients" / "python" / "swarmnav"
+SIX = 6  # the simulator's action count
+
+
+def action_count(names: list[str]) -> int:
+    """The action count of a BehaviorSpec message with these action names, as the client decodes it."""
+    return behavior_spec_from_proto(pb.BehaviorSpec(action=pb.ActionSpec(action_names=names))).action_count
 
 
 @pytest.mark.parametrize(
@@ -31,16 +39,27 @@ CLIENT_DIR = Path(__file__).resolve().parents[2] / "clients" / "python" / "swarm
 )
 def test_bad_actions_are_refused_with_the_argument_named(actions, error, match):
     with pytest.raises(error, match=match):
-        _check_actions(actions, 4)
+        _check_actions(actions, 4, SIX)
 
 
 def test_actions_are_coerced_like_action_tuple():
-    assert _check_actions([0, 1, 2, 5], 4).dtype.kind == "i"
-    assert _check_actions(np.array([[1], [2]], dtype=np.uint8), 2).tolist() == [1, 2]
-    assert _check_actions(np.array([1.0, 2.0]), 2).dtype == np.int32
+    assert _check_actions([0, 1, 2, 5], 4, SIX).dtype.kind == "i"
+    assert _check_actions(np.array([[1], [2]], dtype=np.uint8), 2, SIX).tolist() == [1, 2]
+    assert _check_actions(np.array([1.0, 2.0]), 2, SIX).dtype == np.int32
     big_endian = np.array([3, 4], dtype=">i4")
-    request = _step_request("s", _check_actions(big_endian, 2), streaming=False)
+    request = _step_request("s", _check_actions(big_endian, 2, SIX), streaming=False)
     assert from_tensor(request.actions.actions).tolist() == [3, 4]
+
+
+def test_the_action_range_is_the_spec_s_action_count():
+    four = action_count(["navigate", "stay", "forward", "backward"])
+    assert four == 4
+    with pytest.raises(ValueError, match=r"actions\[1\]: 4 is not an action index in \[0, 4\)"):
+        _check_actions([3, 4], 2, four)
+    eight = action_count([f"a{i}" for i in range(8)])
+    assert _check_actions([6, 7], 2, eight).tolist() == [6, 7]
+    with pytest.raises(ValueError, match=r"in \[0, 8\)"):
+        _check_actions([8, 0], 2, eight)
 
 
 def test_step_request_carries_the_action_tensor_directly():

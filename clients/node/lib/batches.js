@@ -27,6 +27,8 @@ const OBSERVATION_DTYPE_NAMES = Object.freeze({
  * @property {'float32'|'float16'|'uint8'} observationDtype The dtype observations travel in
  *   (decoded observations are always Float32Array).
  * @property {string[]} actionNames In index order: navigate (a0), stay, forward, ...
+ * @property {number} actionCount How many actions there are (actionNames.length): an
+ *   action is an integer in [0, actionCount).
  */
 
 /**
@@ -35,7 +37,7 @@ const OBSERVATION_DTYPE_NAMES = Object.freeze({
  * @property {Float32Array} observations [A * obsSize], row-major.
  * @property {number} obsSize Length of one observation.
  * @property {Float32Array} rewards [A], reward since the agent's last decision.
- * @property {Uint8Array} actionMask [A * 6], 1 where the action may be chosen.
+ * @property {Uint8Array} actionMask [A * actionCount], 1 where the action may be chosen.
  */
 
 /**
@@ -131,6 +133,7 @@ function trialFromProto(record) {
  */
 function behaviorSpecFromProto(message) {
   const observation = message.observation;
+  const actionNames = [...message.action.actionNames];
   return {
     observationFields: observation.fields.map((/** @type {any} */ f) => ({
       name: f.name,
@@ -142,7 +145,8 @@ function behaviorSpecFromProto(message) {
     })),
     observationSize: observation.size,
     observationDtype: OBSERVATION_DTYPE_NAMES[/** @type {keyof OBSERVATION_DTYPE_NAMES} */ (observation.dtype)] ?? 'float32',
-    actionNames: [...message.action.actionNames],
+    actionNames,
+    actionCount: actionNames.length,
   };
 }
 

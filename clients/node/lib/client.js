@@ -137,13 +137,14 @@ class SwarmnavClient {
 
   /**
    * One unary Step: one action per agent, in agent-id order (or in the order of `agentIds`).
-   * @param {ArrayLike<number|bigint>} actions Integers in [0, 6); 0 = navigate (a0).
+   * @param {ArrayLike<number|bigint>} actions Integers in [0, behaviorSpec.actionCount);
+   *   0 = navigate (a0).
    * @param {{agentIds?: ArrayLike<number|bigint>}} [options]
    * @returns {Promise<import('./batches').StepBatch>}
    */
   async step(actions, { agentIds } = {}) {
     this.#requireSession();
-    const request = stepRequest(this.#sessionId, actions, agentIds, this.#agentCount);
+    const request = stepRequest(this.#sessionId, actions, agentIds, this.#agentCount, this.#actionCount());
     const response = await this.#sessionCall('Step', request);
     return batchFromProto(response.batch);
   }
@@ -158,7 +159,7 @@ class SwarmnavClient {
     const sessionId = this.#sessionId;
     const stream = new StepStream(this.#stub.StreamSteps(this.#metadata()), {
       deadlineMs: this.deadlineMs,
-      buildRequest: (actions, agentIds) => stepRequest(sessionId, actions, agentIds, this.#agentCount),
+      buildRequest: (actions, agentIds) => stepRequest(sessionId, actions, agentIds, this.#agentCount, this.#actionCount()),
     });
     this.#streams.add(stream);
     stream.finished.then(() => this.#streams.delete(stream));
@@ -240,6 +241,11 @@ class SwarmnavClient {
         else resolve(response);
       });
     });
+  }
+
+  /** The session's action count, from its behaviour spec (0 without a session). */
+  #actionCount() {
+    return this.#behaviorSpec?.actionCount ?? 0;
   }
 
   /** A fresh Metadata for one call: the token, when there is one. */

@@ -96,16 +96,17 @@ function resetRequest(options, definition) {
 /**
  * A StepRequest (= StreamStepsRequest) with `actions` for `count` agents.
  * @param {string} sessionId
- * @param {ArrayLike<number|bigint>} actions Integers in [0, 6), in the order of the last
- *   DecisionSteps, or of `agentIds` when given.
+ * @param {ArrayLike<number|bigint>} actions Integers in [0, actionCount), in the order of
+ *   the last DecisionSteps, or of `agentIds` when given.
  * @param {ArrayLike<number|bigint>|undefined} agentIds The agents the actions are for.
  * @param {number} count Agents in the session.
+ * @param {number} actionCount The session's action count (`BehaviorSpec.actionCount`).
  * @returns {{sessionId: string, actions: {actions: object, agentIds?: object}}}
  * @throws {TypeError|RangeError} Naming `actions` or `agentIds`.
  */
-function stepRequest(sessionId, actions, agentIds, count) {
+function stepRequest(sessionId, actions, agentIds, count, actionCount) {
   /** @type {{actions: object, agentIds?: object}} */
-  const batch = { actions: encodeActions(actions, count) };
+  const batch = { actions: encodeActions(actions, count, actionCount) };
   if (agentIds !== undefined) batch.agentIds = encodeAgentIds(agentIds, count);
   return { sessionId, actions: batch };
 }

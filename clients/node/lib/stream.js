@@ -61,7 +61,7 @@ class StepStream {
 
   /**
    * Send one action per agent; resolves with the batch that answers it.
-   * @param {ArrayLike<number|bigint>} actions Integers in [0, 6), in agent-id order (or
+   * @param {ArrayLike<number|bigint>} actions Integers in [0, actionCount), in agent-id order (or
    *   in the order of `agentIds`).
    * @param {{agentIds?: ArrayLike<number|bigint>}} [options]
    * @returns {Promise<import('./batches').StepBatch>}

@@ -10,9 +10,6 @@ if (os.endianness() !== 'LE') {
   throw new Error('swarmnav-client reads tensors as native typed arrays: it needs a little-endian host');
 }
 
-/** Number of discrete actions (a0 = navigate, stay, forward, turn_left, turn_right, backward). */
-const ACTION_COUNT = 6;
-
 /** Wire dtype names in enum order: DATA_TYPES[2] = "DATA_TYPE_FLOAT16". */
 const DATA_TYPES = Object.freeze([
   'DATA_TYPE_UNSPECIFIED',
@@ -209,13 +206,17 @@ function int32Tensor(values) {
 
 /**
  * The Tensor of one action per agent, checked before anything is sent.
- * @param {ArrayLike<number|bigint>} actions Integers in [0, 6), one per agent.
+ * @param {ArrayLike<number|bigint>} actions Integers in [0, actionCount), one per agent.
  * @param {number} count How many agents must act (A of the last DecisionSteps).
+ * @param {number} actionCount The behaviour spec's action count (`BehaviorSpec.actionCount`).
  * @returns {TensorMessage} DATA_TYPE_INT32, shape [count].
  * @throws {TypeError|RangeError} Naming `actions` (or `actions[i]`).
  */
-function encodeActions(actions, count) {
-  return int32Tensor(checkIntegers('actions', actions, count, 0, ACTION_COUNT, 'an action index'));
+function encodeActions(actions, count, actionCount) {
+  if (!Number.isInteger(actionCount) || actionCount < 1) {
+    throw new TypeError(`actionCount: expected the behaviour spec's action count (an integer >= 1), got ${actionCount}`);
+  }
+  return int32Tensor(checkIntegers('actions', actions, count, 0, actionCount, 'an action index'));
 }
 
 /**
@@ -231,7 +232,6 @@ function encodeAgentIds(agentIds, count) {
 }
 
 module.exports = {
-  ACTION_COUNT,
   DATA_TYPES,
   TensorError,
   decodeTensor,

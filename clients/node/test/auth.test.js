@@ -114,10 +114,10 @@ test('a session is NOT_FOUND for another token, and for a made-up id', TEST_TIME
   assert.match(owner.sessionId, /^[0-9a-f]{32}$/);
   const other = connect({ token: TOKEN_B, tlsCa: certs.ca });
   const zeros = new Int32Array(2);
-  await rejectsWith(other.call('Step', stepRequest(owner.sessionId, zeros, undefined, 2)), status.NOT_FOUND);
+  await rejectsWith(other.call('Step', stepRequest(owner.sessionId, zeros, undefined, 2, 6)), status.NOT_FOUND);
   await rejectsWith(other.call('Close', { sessionId: owner.sessionId }), status.NOT_FOUND);
   const madeUp = crypto.randomBytes(16).toString('hex');
-  await rejectsWith(owner.call('Step', stepRequest(madeUp, zeros, undefined, 2)), status.NOT_FOUND);
+  await rejectsWith(owner.call('Step', stepRequest(madeUp, zeros, undefined, 2, 6)), status.NOT_FOUND);
   const batch = await owner.step(new Int32Array(2)); // untouched
   assert.equal(batch.stepIndex, 1);
 });

@@ -2,7 +2,7 @@
 const { after, before, test } = require('node:test');
 const assert = require('node:assert/strict');
 const net = require('node:net');
-const { SwarmnavClient, SwarmnavError, encodeActions } = require('..');
+const { SwarmnavClient, SwarmnavError, encodeActions, encodeAgentIds } = require('..');
 const { startServer } = require('./helpers/server');
 
 const TEST_TIMEOUT = { timeout: 30_000 };
@@ -58,13 +58,13 @@ test('a wrong number of actions is caught client side; the session is untouched'
 
 test('the server refuses bad actions with INVALID_ARGUMENT, as a SwarmnavError with its message', TEST_TIMEOUT, async () => {
   const client = await session(4);
-  const request = { sessionId: client.sessionId, actions: { actions: encodeActions([0, 0, 0], 3) } };
+  const request = { sessionId: client.sessionId, actions: { actions: encodeActions([0, 0, 0], 3, client.behaviorSpec.actionCount) } };
   await assert.rejects(client.call('Step', request), (error) => {
     refusal('INVALID_ARGUMENT', /^actions\.actions\.shape: expected \[4\]/)(error);
     assert.equal(error.code, 3);
     return true;
   });
-  const wrongIds = { sessionId: client.sessionId, actions: { actions: encodeActions([0, 0, 0, 0], 4), agentIds: encodeActions([0, 1, 2, 2], 4) } };
+  const wrongIds = { sessionId: client.sessionId, actions: { actions: encodeActions([0, 0, 0, 0], 4, 6), agentIds: encodeAgentIds([0, 1, 2, 2], 4) } };
   await assert.rejects(client.call('Step', wrongIds), refusal('INVALID_ARGUMENT', /agent_ids/));
   assert.equal((await client.step([0, 0, 0, 0])).stepIndex, 1); // a refused request leaves the session as it was
 
@@ -86,7 +86,7 @@ test('bad reset parameters: INVALID_ARGUMENT or RESOURCE_EXHAUSTED naming the fi
 
 test('an unknown session is NOT_FOUND; the client then forgets its session', TEST_TIMEOUT, async () => {
   const client = await session(2);
-  const request = { sessionId: 'no-such-session', actions: { actions: encodeActions([0, 0], 2) } };
+  const request = { sessionId: 'no-such-session', actions: { actions: encodeActions([0, 0], 2, client.behaviorSpec.actionCount) } };
   await assert.rejects(client.call('Step', request), refusal('NOT_FOUND', /no open session 'no-such-session'/));
 
   await connect().call('Close', { sessionId: client.sessionId }); // closed behind the client's back
@@ -100,7 +100,7 @@ test('step before reset: the client refuses FAILED_PRECONDITION; the server itse
   const client = connect();
   await assert.rejects(client.step([0]), refusal('FAILED_PRECONDITION', /no session; call reset\(\) first/));
   // Without a session there is no id to send; an empty one names no session on the server.
-  const raw = { sessionId: '', actions: { actions: encodeActions([0], 1) } };
+  const raw = { sessionId: '', actions: { actions: encodeActions([0], 1, 6) } };
   await assert.rejects(client.call('Step', raw), refusal('NOT_FOUND', /^session_id: no open session ''/));
 });
 

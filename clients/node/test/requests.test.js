@@ -3,7 +3,7 @@
 const test = require('node:test');
 const assert = require('node:assert/strict');
 const { EventEmitter } = require('node:events');
-const { SwarmnavClient, SwarmnavError, StepStream, encodeActions, loadProtocol, DEFAULT_PROTO_DIR } = require('..');
+const { SwarmnavClient, SwarmnavError, StepStream, decodeTensor, encodeActions, loadProtocol, DEFAULT_PROTO_DIR } = require('..');
 const { messageFromPlain, plainFromMessage } = require('../lib/config');
 
 const UNUSED_ADDRESS = '127.0.0.1:9'; // never called: every case fails before a request
@@ -127,7 +127,7 @@ function fakeBatch(stepIndex) {
   };
 }
 
-const buildRequest = (actions) => ({ sessionId: 's', actions: { actions: encodeActions(actions, 1) } });
+const buildRequest = (actions) => ({ sessionId: 's', actions: { actions: encodeActions(actions, 1, 6) } });
 
 test('StepStream: outstanding steps are answered first in, first out', async () => {
   const call = new FakeCall();
@@ -180,4 +180,25 @@ test('StepStream: a stream that ends with steps unanswered rejects them', async 
   const step = stream.step([0]);
   call.finish();
   await assert.rejects(step, { codeName: 'UNKNOWN', message: /ended without a response/ });
+});
+
+test('the action count comes from the behaviour spec, not a constant', () => {
+  const { behaviorSpecFromProto } = require('../lib/batches');
+  const { stepRequest } = require('../lib/requests');
+  const reset = loadProtocol().definition['swarmnav.v1.SimulatorService'].Reset;
+  /** A ResetResponse's behaviour spec with these action names, through the wire and the client's decoding. */
+  const specOf = (actionNames) => {
+    const bytes = reset.responseSerialize({ behaviorSpec: { observation: { size: 1, fields: [] }, action: { actionNames } } });
+    return behaviorSpecFromProto(reset.responseDeserialize(bytes).behaviorSpec);
+  };
+  const four = specOf(['navigate', 'stay', 'forward', 'backward']);
+  assert.equal(four.actionCount, 4);
+  assert.throws(() => stepRequest('s', [3, 4], undefined, 2, four.actionCount), {
+    name: 'RangeError', message: 'actions[1]: 4 is not an action index in [0, 4)',
+  });
+  const eight = specOf(['a0', 'a1', 'a2', 'a3', 'a4', 'a5', 'a6', 'a7']);
+  assert.equal(eight.actionCount, 8);
+  const request = stepRequest('s', [6, 7], undefined, 2, eight.actionCount);
+  assert.deepEqual(decodeTensor(request.actions.actions), new Int32Array([6, 7]));
+  assert.throws(() => encodeActions([0], 1), { name: 'TypeError', message: /^actionCount:/ });
 });

@@ -122,25 +122,25 @@ test('decodeTensor: a length that does not match the shape, an unknown dtype or 
 });
 
 test('encodeActions: int32 tensor [A] from an array or typed array', () => {
-  const tensor = encodeActions([0, 5, 2], 3);
+  const tensor = encodeActions([0, 5, 2], 3, 6);
   assert.equal(tensor.dtype, 'DATA_TYPE_INT32');
   assert.deepEqual(tensor.shape, [3]);
   assert.deepEqual(decodeTensor(tensor), new Int32Array([0, 5, 2]));
-  assert.deepEqual(decodeTensor(encodeActions(new Uint8Array([1, 4]), 2)), new Int32Array([1, 4]));
-  assert.deepEqual(decodeTensor(encodeActions(new BigInt64Array([3n]), 1)), new Int32Array([3]));
-  assert.deepEqual(decodeTensor(encodeActions(new Float64Array([2, 0]), 2)), new Int32Array([2, 0]));
-  assert.deepEqual(encodeActions([], 0).shape, [0]);
+  assert.deepEqual(decodeTensor(encodeActions(new Uint8Array([1, 4]), 2, 6)), new Int32Array([1, 4]));
+  assert.deepEqual(decodeTensor(encodeActions(new BigInt64Array([3n]), 1, 6)), new Int32Array([3]));
+  assert.deepEqual(decodeTensor(encodeActions(new Float64Array([2, 0]), 2, 6)), new Int32Array([2, 0]));
+  assert.deepEqual(encodeActions([], 0, 6).shape, [0]);
 });
 
 test('encodeActions / encodeAgentIds: mistakes name the field', () => {
-  assert.throws(() => encodeActions([0, 0], 3), { name: 'RangeError', message: /^actions: expected 3 values.* got 2$/ });
-  assert.throws(() => encodeActions([0, 6], 2), { name: 'RangeError', message: 'actions[1]: 6 is not an action index in [0, 6)' });
-  assert.throws(() => encodeActions([-1], 1), { name: 'RangeError', message: /^actions\[0\]: -1/ });
-  assert.throws(() => encodeActions([0.5], 1), { name: 'TypeError', message: /^actions\[0\]: expected an action index/ });
-  assert.throws(() => encodeActions([NaN], 1), { name: 'TypeError', message: /^actions\[0\]/ });
-  assert.throws(() => encodeActions(['1'], 1), { name: 'TypeError', message: /^actions\[0\]/ });
-  assert.throws(() => encodeActions('000', 3), { name: 'TypeError', message: /^actions: expected an array/ });
-  assert.throws(() => encodeActions(undefined, 1), { name: 'TypeError', message: /^actions:/ });
+  assert.throws(() => encodeActions([0, 0], 3, 6), { name: 'RangeError', message: /^actions: expected 3 values.* got 2$/ });
+  assert.throws(() => encodeActions([0, 6], 2, 6), { name: 'RangeError', message: 'actions[1]: 6 is not an action index in [0, 6)' });
+  assert.throws(() => encodeActions([-1], 1, 6), { name: 'RangeError', message: /^actions\[0\]: -1/ });
+  assert.throws(() => encodeActions([0.5], 1, 6), { name: 'TypeError', message: /^actions\[0\]: expected an action index/ });
+  assert.throws(() => encodeActions([NaN], 1, 6), { name: 'TypeError', message: /^actions\[0\]/ });
+  assert.throws(() => encodeActions(['1'], 1, 6), { name: 'TypeError', message: /^actions\[0\]/ });
+  assert.throws(() => encodeActions('000', 3, 6), { name: 'TypeError', message: /^actions: expected an array/ });
+  assert.throws(() => encodeActions(undefined, 1, 6), { name: 'TypeError', message: /^actions:/ });
   assert.throws(() => encodeAgentIds([0, -3], 2), { name: 'RangeError', message: /^agentIds\[1\]: -3 is not an agent id/ });
   assert.throws(() => encodeAgentIds([0], 2), { name: 'RangeError', message: /^agentIds: expected 2 values/ });
 });

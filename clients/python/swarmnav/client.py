@@ -49,7 +49,6 @@ OBSERVATION_DTYPES: dict[str, int] = {
     "float16": tensor_pb2.DATA_TYPE_FLOAT16,
     "uint8": tensor_pb2.DATA_TYPE_UINT8,
 }
-ACTION_COUNT = 6
 _LITTLE_ENDIAN = sys.byteorder == "little"
 _MAX_BACKOFF_S = 5.0
 _END_OF_STREAM = None
@@ -232,10 +231,11 @@ class Client:
 
         Raises:
             TypeError: ``actions`` is not integral.
-            ValueError: the shape is not ``(A,)`` (or ``(A, 1)``) or a value is outside
-                ``[0, 6)``.
+            ValueError: the shape is not ``(A,)`` (or ``(A, 1)``) or a value is not an
+                action index of the behaviour spec (``[0, action_count)``).
         """
-        self._actions = _check_actions(actions, len(self._last_batch().decision))
+        decision = self._last_batch().decision
+        self._actions = _check_actions(actions, len(decision), self.behavior_spec.action_count)
         self._actions_owned = False
 
     def set_action_for_agent(self, agent_id: int, action: int) -> None:
@@ -244,7 +244,7 @@ class Client:
         index = decision.agent_id_to_index.get(agent_id)
         if index is None:
             raise ValueError(f"agent_id: {agent_id!r} is not in the last DecisionSteps")
-        _check_int("action", action, 0, ACTION_COUNT - 1)
+        _check_int("action", action, 0, self.behavior_spec.action_count - 1)
         if self._actions is None or not self._actions_owned:
             base = default_actions(decision) if self._actions is None else self._actions
             self._actions = np.array(base, dtype=np.int32)
@@ -519,8 +519,8 @@ def _observation_dtype(value: Any) -> int:
     return OBSERVATION_DTYPES[name]
 
 
-def _check_actions(actions: Any, count: int) -> np.ndarray:
-    """``actions`` as an integer array [count] in [0, 6), coerced like ``ActionTuple``."""
+def _check_actions(actions: Any, count: int, action_count: int) -> np.ndarray:
+    """``actions`` as an integer array [count] in [0, action_count), coerced like ``ActionTuple``."""
     array = np.asarray(actions)
     kind = array.dtype.kind
     if kind == "f":
@@ -539,10 +539,10 @@ def _check_actions(actions: Any, count: int) -> np.ndarray:
     if array.dtype not in WIRE_TYPES or not _LITTLE_ENDIAN:
         array = array.astype("<i4")  # int16, uint32, ... or a big-endian host
     # One pass: as unsigned, a negative index is huge.
-    if count and array.view(f"u{array.dtype.itemsize}").max() >= ACTION_COUNT:
-        bad = int(np.flatnonzero((array < 0) | (array >= ACTION_COUNT))[0])
+    if count and array.view(f"u{array.dtype.itemsize}").max() >= action_count:
+        bad = int(np.flatnonzero((array < 0) | (array >= action_count))[0])
         raise ValueError(
-            f"actions[{bad}]: {array[bad]} is not an action index in [0, {ACTION_COUNT})"
+            f"actions[{bad}]: {array[bad]} is not an action index in [0, {action_count})"
         )
     return array
 

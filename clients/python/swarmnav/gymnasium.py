@@ -28,7 +28,8 @@ class SwarmnavVectorEnv(gymnasium.vector.VectorEnv):
 
     ``num_envs = W * N``; sub-environment ``i`` is the agent with id ``i``. Every agent
     acts every step: ``step(actions)`` takes an int array ``[num_envs]`` of action
-    indices (``single_action_space = Discrete(6)``; a0 = navigate) and returns
+    indices (``single_action_space = Discrete(n)``, n the behaviour spec's action count;
+    a0 = navigate) and returns
     ``(obs, reward, terminated, truncated, info)``. ``single_observation_space`` is a
     ``Box`` whose bounds come from the session's observation fields.
 
@@ -44,7 +45,7 @@ class SwarmnavVectorEnv(gymnasium.vector.VectorEnv):
       values), ``shortest_length``, ``travelled_distance``, ``step_count``, each with
       its ``_key`` mask. These keys are present only in steps where a trial ended.
 
-    ``info["action_mask"]`` (bool ``[num_envs, 6]``) is always present.
+    ``info["action_mask"]`` (bool ``[num_envs, action count]``) is always present.
 
     ``reset(seed=s)`` re-initialises the session with server seed ``s`` (the same world
     as ``Client.reset(seed=s)``); ``reset()`` draws the server seed from ``np_random``.

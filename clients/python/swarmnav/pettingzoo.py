@@ -38,7 +38,7 @@ class SwarmnavParallelEnv(ParallelEnv):
       ``observations`` entry is already the new trial's first observation and its
       ``rewards`` entry the ended trial's last reward (with the arrival or collision
       term).
-    - ``infos[agent]["action_mask"]`` (bool [6]) is always present.
+    - ``infos[agent]["action_mask"]`` (bool [action count]) is always present.
 
     ``reset(seed=s)`` uses server seed ``s`` (the same world as ``Client.reset(seed=s)``);
     ``reset()`` draws one from a generator seeded by the last seed. ``options`` is

@@ -24,14 +24,13 @@ from .tensors import NUMPY_DTYPES, from_tensor
 from .v1 import simulator_pb2 as pb
 from .v1 import tensor_pb2
 
-
-class Outcome(enum.IntEnum):
-    """How a trial ended (values of the wire enum ``swarmnav.v1.Outcome``)."""
-
-    ARRIVED = 1
-    COLLIDED_AGENT = 2
-    COLLIDED_STATIC = 3
-    TIMEOUT = 4
+Outcome = enum.IntEnum(
+    "Outcome",
+    {name.removeprefix("OUTCOME_"): number for name, number in pb.Outcome.items() if number},
+    module=__name__,
+)
+Outcome.__doc__ = """How a trial ended: the wire enum ``swarmnav.v1.Outcome`` without its prefix
+and its unset value (``Outcome.ARRIVED == simulator_pb2.OUTCOME_ARRIVED``)."""
 
 
 #: One ended trial, as in ``swarmnav.v1.TrialRecord`` (lengths in world units).
@@ -183,7 +182,7 @@ class DecisionSteps(_AgentRows):
         obs: [A, D] in ``BehaviorSpec.observation_dtype``.
         reward: float32 [A], reward since the agent's last decision (0 right after a
             re-initialisation).
-        action_mask: bool [A, 6], True where the action may be chosen.
+        action_mask: bool [A, action count], True where the action may be chosen.
     """
 
     agent_id: np.ndarray
