@@ -23,8 +23,9 @@ function randomPolicy(seed) {
   return (batch) => {
     const { agentIds, actionMask } = batch.decisionSteps;
     const actions = new Int32Array(agentIds.length);
+    const count = actionMask.length / agentIds.length; // the action count
     for (let i = 0; i < actions.length; i++) {
-      const allowed = [0, 1, 2, 3, 4, 5].filter((a) => actionMask[i * 6 + a] === 1);
+      const allowed = [...Array(count).keys()].filter((a) => actionMask[i * count + a] === 1);
       state = (Math.imul(state, 1664525) + 1013904223) >>> 0;
       actions[i] = allowed[state % allowed.length];
     }
@@ -47,6 +48,7 @@ test('spec: protocol, six actions, observation fields that tile the observation'
   assert.equal(typeof spec.serverVersion, 'string');
   const behavior = spec.defaultBehaviorSpec;
   assert.deepEqual(behavior.actionNames, ['navigate', 'stay', 'forward', 'turn_left', 'turn_right', 'backward']);
+  assert.equal(behavior.actionCount, 6);
   assert.equal(behavior.observationDtype, 'float32');
   let end = 0;
   for (const field of behavior.observationFields) {
