@@ -222,8 +222,10 @@ class SimulatorServer:
         if self._stopped.is_set():
             return
         self._stopped.set()
-        self.health.enter_graceful_shutdown()
+        # Refuse new work before telling anyone: a client that saw NOT_SERVING and sends
+        # one more message must be refused, not served.
         self.draining.set()
+        self.health.enter_graceful_shutdown()
         wait = self.options.shutdown_grace_seconds if grace is None else grace
         self._grpc.stop(wait).wait()
         self.sessions.stop_reaper()
