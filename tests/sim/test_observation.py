@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from swarmnav_server.sim.config import WorldConfig
 from swarmnav_server.sim.observation import encode_observations, observation_layout, observation_size
+from swarmnav_server.sim.sensors import ray_basis
+from swarmnav_server.sim.state import AgentState, SenseParams
 
 
 def test_layouts_tile_the_vector():
@@ -26,13 +28,17 @@ def encode(with_goal: bool, heading: float) -> np.ndarray:
     rays = 4
     distance = np.array([[20.0, 5.0, 10.0, 0.0]], dtype=np.float32)
     hit = np.array([[-1, -2, 3, 0]], dtype=np.int32)
-    positions = np.array([[1.0, 1.0]])
-    waypoints = np.array([[[1.0, 1.0], [1.0, 5.0], [9.0, 9.0]]])
-    out = np.zeros((1, 2 * rays + (6 if with_goal else 0)), dtype=np.float32)
-    encode_observations(
-        distance, hit, np.array([0]), positions, np.array([heading]), np.array([[11.0, 1.0]]),
-        waypoints, np.array([3]), np.array([1]), np.array([-1.0]), 20.0, 200.0, 1.0, with_goal, out,
+    state = AgentState.zeros(1, waypoint_capacity=3)._replace(
+        positions=np.array([[1.0, 1.0]]), headings=np.array([heading]), goals=np.array([[11.0, 1.0]]),
+        waypoints=np.array([[[1.0, 1.0], [1.0, 5.0], [9.0, 9.0]]]), waypoint_count=np.array([3]),
+        waypoint_next=np.array([1]), velocity=np.array([-1.0]),
     )  # fmt: skip
+    params = SenseParams(
+        agent_count=1, basis=ray_basis(rays), agent_radius=1.0, ray_range=20.0, arena_size=200.0, speed=1.0,
+        with_goal=with_goal,
+    )  # fmt: skip
+    out = np.zeros((1, 2 * rays + (6 if with_goal else 0)), dtype=np.float32)
+    encode_observations(distance, hit, np.array([0]), state, params, out)
     return out[0]
 
 

@@ -213,11 +213,11 @@ def test_move_ends_are_where_the_step_puts_agents_even_after_a_deviation():
         if step % 2:  # every agent that may takes one move, the same for all
             move = (NAVIGATE, FORWARD, BACKWARD)[step // 2 % 3]
             ends = world._move_ends()[:, (NAVIGATE, FORWARD, BACKWARD).index(move)]
-            deviated += int(world._deviated.sum()) if move == NAVIGATE else 0
+            deviated += int(world._agents.deviated.sum()) if move == NAVIGATE else 0
             actions = np.where(mask[:, move], move, STAY)
             batch = world.step(actions)
             kept = np.setdiff1d(np.flatnonzero(actions == move), batch.terminal_agents)
-            np.testing.assert_array_equal(world._pos[kept], ends[kept])
+            np.testing.assert_array_equal(world._agents.positions[kept], ends[kept])
             checked += len(kept)
         else:
             batch = world.step(_moves_first(rng, mask))
@@ -247,13 +247,13 @@ def test_the_contact_mask_plans_each_deviated_agent_once_a_step_and_replans_reus
         world._plans = counted
     batches = [world.reset() for world in worlds]
     rng = np.random.default_rng(8)
-    deviated = int(worlds[0]._deviated.sum())  # planned by each mask: after reset, after each step
+    deviated = int(worlds[0]._agents.deviated.sum())  # planned by each mask: after reset, after each step
     replanned = 0
     for _ in range(150):
         actions = _moves_first(rng, batches[0].action_mask)
-        replanned += int((worlds[0]._deviated & (actions == NAVIGATE)).sum())
+        replanned += int((worlds[0]._agents.deviated & (actions == NAVIGATE)).sum())
         batches = [world.step(actions) for world in worlds]
-        deviated += int(worlds[0]._deviated.sum())
+        deviated += int(worlds[0]._agents.deviated.sum())
         np.testing.assert_array_equal(batches[0].observations, batches[1].observations)
         np.testing.assert_array_equal(batches[0].action_mask, batches[1].action_mask)
     np.testing.assert_array_equal(worlds[0].waypoints, worlds[1].waypoints)

@@ -35,6 +35,7 @@ import numba as nb
 import numpy as np
 
 from .config import WorldConfig
+from .state import AgentState, SenseParams
 
 
 @dataclass(frozen=True)
@@ -80,32 +81,24 @@ def encode_observations(
     distance: np.ndarray,
     hit: np.ndarray,
     agents: np.ndarray,
-    positions: np.ndarray,
-    headings: np.ndarray,
-    goals: np.ndarray,
-    waypoints: np.ndarray,
-    waypoint_count: np.ndarray,
-    waypoint_next: np.ndarray,
-    velocity: np.ndarray,
-    ray_range: float,
-    arena_size: float,
-    speed: float,
-    with_goal: bool,
+    state: AgentState,
+    params: SenseParams,
     out: np.ndarray,
 ) -> None:
     """Fill ``out[i]`` with the observation of flat agent ``agents[i]`` (compiled).
 
     ``distance`` and ``hit`` are the sensor rows of those agents, in the same order.
     """
+    positions, goals, waypoints = state.positions, state.goals, state.waypoints
     rays = distance.shape[1]
     for i in range(agents.shape[0]):
         a = agents[i]
         for j in range(rays):
-            out[i, j] = distance[i, j] / ray_range
+            out[i, j] = distance[i, j] / params.ray_range
             out[i, rays + j] = 1.0 if hit[i, j] >= 0 else 0.0
-        if not with_goal:
+        if not params.with_goal:
             continue
-        c, s = np.cos(headings[a]), np.sin(headings[a])
+        c, s = np.cos(state.headings[a]), np.sin(state.headings[a])
         base = 2 * rays
         dx, dy = goals[a, 0] - positions[a, 0], goals[a, 1] - positions[a, 1]
         gap = np.sqrt(dx * dx + dy * dy)
@@ -115,15 +108,15 @@ def encode_observations(
         else:
             out[i, base] = 0.0
             out[i, base + 1] = 0.0
-        out[i, base + 2] = gap / arena_size
+        out[i, base + 2] = gap / params.arena_size
         out[i, base + 3] = 0.0
         out[i, base + 4] = 0.0
-        k = waypoint_next[a]
-        if k < waypoint_count[a]:
+        k = state.waypoint_next[a]
+        if k < state.waypoint_count[a]:
             dx = waypoints[a, k, 0] - positions[a, 0]
             dy = waypoints[a, k, 1] - positions[a, 1]
             gap = np.sqrt(dx * dx + dy * dy)
             if gap > 0.0:
                 out[i, base + 3] = (c * dx + s * dy) / gap
                 out[i, base + 4] = (c * dy - s * dx) / gap
-        out[i, base + 5] = velocity[a] / speed
+        out[i, base + 5] = state.velocity[a] / params.speed

@@ -14,12 +14,14 @@ RNG and the call resumes.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
 from .navmesh import plan_compiled
 from .spawning import Spawner
+from .state import AgentState
 
 POOL_SIZE = 256  # candidates drawn per refill
 DONE, POOL_EMPTY, PATH_TOO_LONG = 0, 1, 2
@@ -51,6 +53,32 @@ class CandidatePools:
         return count
 
 
+class RestartState(NamedTuple):
+    """What `start_trials_from_pools` reads besides the agents: one world's pools and rules."""
+
+    slot_pairs: np.ndarray  # (N,) int64 region pair of each slot; empty: the step kernel leaves
+    # restarts to Python (several worlds, or a spawner without fixed pairs)
+    pool_starts: np.ndarray  # `CandidatePools.starts`
+    pool_goals: np.ndarray
+    pool_length: np.ndarray
+    pool_next: np.ndarray
+    pending: np.ndarray  # (N,) bool: the world's slots that still wait for a start
+    separation2: float  # squared distance a start keeps from every other agent
+    min_trip_length: float
+    arrival_radius: float
+    planner: tuple  # `NavMesh.planner_arrays`
+
+    @classmethod
+    def of(
+        cls, pools: CandidatePools, slot_pairs: np.ndarray, pending: np.ndarray, separation2: float,
+        min_trip_length: float, arrival_radius: float, planner: tuple,
+    ) -> RestartState:  # fmt: skip
+        return cls(
+            slot_pairs, pools.starts, pools.goals, pools.length, pools.next, pending, float(separation2),
+            float(min_trip_length), float(arrival_radius), planner,
+        )  # fmt: skip
+
+
 @nb.njit(cache=True)
 def install_trials(
     agents: np.ndarray,
@@ -62,33 +90,25 @@ def install_trials(
     offsets: np.ndarray,
     lengths: np.ndarray,
     arrival_radius: float,
-    state: tuple,
+    state: AgentState,
 ) -> None:
-    """Write fresh trials (start, goal, heading, path, zeroed counters) for ``agents``.
-
-    ``state`` is the World's per-agent trial state, `World._trial_state()`: positions,
-    headings, trial starts, goals, shortest lengths, distances travelled, trial steps,
-    velocities, deviated flags, waypoints, waypoint counts, next waypoints.
-    """
-    (
-        positions, agent_headings, trial_starts, trial_goals, shortest, travelled, trial_steps,
-        velocity, deviated, paths, path_count, path_next,
-    ) = state  # fmt: skip
+    """Write fresh trials (start, goal, heading, path, zeroed counters) for ``agents``
+    into the World's ``state``, from rows ``rows`` of a planned batch (CSR ``offsets``)."""
     for k in range(agents.shape[0]):
         a, i = agents[k], rows[k]
-        positions[a] = starts[i]
-        trial_starts[a] = starts[i]
-        trial_goals[a] = goals[i]
-        agent_headings[a] = headings[i]
-        shortest[a] = lengths[i] - arrival_radius
-        travelled[a] = 0.0
-        trial_steps[a] = 0
-        velocity[a] = 0.0
-        deviated[a] = False
+        state.positions[a] = starts[i]
+        state.starts[a] = starts[i]
+        state.goals[a] = goals[i]
+        state.headings[a] = headings[i]
+        state.shortest[a] = lengths[i] - arrival_radius
+        state.travelled[a] = 0.0
+        state.trial_steps[a] = 0
+        state.velocity[a] = 0.0
+        state.deviated[a] = False
         count = offsets[i + 1] - offsets[i]
-        paths[a, :count] = waypoints[offsets[i] : offsets[i + 1]]
-        path_count[a] = count
-        path_next[a] = 1
+        state.waypoints[a, :count] = waypoints[offsets[i] : offsets[i + 1]]
+        state.waypoint_count[a] = count
+        state.waypoint_next[a] = 1
 
 
 @nb.njit(cache=True)
@@ -96,28 +116,22 @@ def start_trials_from_pools(
     agents: np.ndarray,
     pairs: np.ndarray,
     first_row: int,
-    pool_starts: np.ndarray,
-    pool_goals: np.ndarray,
-    pool_length: np.ndarray,
-    pool_next: np.ndarray,
+    restart: RestartState,
     world_positions: np.ndarray,
-    pending: np.ndarray,
-    separation2: float,
-    min_trip: float,
-    arrival_radius: float,
-    planner: tuple,
-    state: tuple,
+    state: AgentState,
 ) -> tuple[int, int, int]:
     """Start a trial for ``agents[first_row:]`` (flat ids of one world, slot = id - base).
 
-    ``world_positions`` is that world's (N, 2) view of ``positions``; ``pending`` marks
-    its slots that still wait for a start (their old positions do not block). Returns
+    ``world_positions`` is that world's (N, 2) view of ``state.positions``;
+    ``restart.pending`` marks its slots that still wait for a start (their old positions
+    do not block). Returns
     ``(DONE, k, 0)``, or ``(POOL_EMPTY, row, 0)`` when the pool of ``pairs[row]`` ran
     dry, or ``(PATH_TOO_LONG, row, waypoints_needed)`` when a path does not fit the
     waypoint buffer; then the caller refills or grows and calls again from ``row``.
-    ``state`` is as for `install_trials`.
     """
-    waypoints = state[9]
+    waypoints, pending, pool_next = state.waypoints, restart.pending, restart.pool_next
+    pool_starts, pool_goals, pool_length = restart.pool_starts, restart.pool_goals, restart.pool_length
+    separation2, min_trip = restart.separation2, restart.min_trip_length
     n = world_positions.shape[0]
     base = agents[0] - (agents[0] % n)
     start, goal, heading = np.empty((1, 2)), np.empty((1, 2)), np.empty(1)
@@ -143,7 +157,7 @@ def start_trials_from_pools(
                 continue
             start[0, 0], start[0, 1] = sx, sy
             goal[0, 0], goal[0, 1] = pool_goals[p, c, 0], pool_goals[p, c, 1]
-            path, offsets, lengths = plan_compiled(start, goal, planner)
+            path, offsets, lengths = plan_compiled(start, goal, restart.planner)
             if not (np.isfinite(lengths[0]) and lengths[0] >= min_trip):
                 pool_next[p] = c + 1
                 continue
@@ -152,7 +166,9 @@ def start_trials_from_pools(
                 return PATH_TOO_LONG, row, count
             pool_next[p] = c + 1
             heading[0] = np.arctan2(goal[0, 1] - sy, goal[0, 0] - sx)
-            install_trials(agent, first, start, goal, heading, path, offsets, lengths, arrival_radius, state)
+            install_trials(
+                agent, first, start, goal, heading, path, offsets, lengths, restart.arrival_radius, state
+            )
             pending[slot] = False
             placed = True
     return DONE, agents.shape[0], 0

@@ -57,7 +57,15 @@ from .scenario import Scenario
 from .sensors import _cast_rays, ray_basis
 from .spatial import StaticIndex
 from .spawning import Spawner, SpawnError
-from .trials import DONE, POOL_EMPTY, CandidatePools, install_trials, start_trials_from_pools
+from .state import AgentState, ClosedTrials, SenseParams, StaticArrays, StepArrays, StepParams, chunk
+from .trials import (
+    DONE,
+    POOL_EMPTY,
+    CandidatePools,
+    RestartState,
+    install_trials,
+    start_trials_from_pools,
+)
 
 _MAX_SPAWN_ROUNDS = 100
 _TIMEOUT = np.int8(Outcome.TIMEOUT)
@@ -137,94 +145,97 @@ def _frozen(array: np.ndarray) -> np.ndarray:
 
 
 @nb.njit(cache=True)
-def _advance(
-    positions: np.ndarray,
-    previous: np.ndarray,
-    headings: np.ndarray,
-    actions: np.ndarray,
-    waypoints: np.ndarray,
-    waypoint_count: np.ndarray,
-    waypoint_next: np.ndarray,
-    moved: np.ndarray,
-    velocity: np.ndarray,
-    deviated: np.ndarray,
-    goals: np.ndarray,
-    trial_steps: np.ndarray,
-    travelled: np.ndarray,
-    static: tuple,
-    params: np.ndarray,
-    max_steps: int,
-    rewards: np.ndarray,
-    outcomes: np.ndarray,
-) -> int:
+def _advance(state: AgentState, actions: np.ndarray, static: StaticArrays, params: StepParams) -> int:
     """Steps 1-5 of the module docstring for every agent (compiled); returns trials ended.
 
-    ``params`` = speed, turn (rad), d_safe, r, arrival radius, the reward terms
-    navigation, collision, arrival, step, crowding, then the crowding distance.
+    Writes ``state.step_rewards`` and ``state.outcomes`` (0 while a trial goes on).
     """
-    total = headings.size
-    flat_pos = positions.reshape(total, 2)
-    previous[:] = positions
+    total = state.headings.size
+    n = params.agent_count
+    positions = state.positions.reshape(total // n, n, 2)
+    previous, waypoints, waypoint_next = state.previous, state.waypoints, state.waypoint_next
+    previous[:] = state.positions
     next_before = waypoint_next.copy()
     apply_actions(
-        flat_pos, headings.reshape(total), actions, waypoints, waypoint_count, waypoint_next,
-        params[0], params[1], moved, velocity, deviated,
+        state.positions, state.headings, actions, waypoints, state.waypoint_count, waypoint_next,
+        params.speed, params.turn_rate, state.moved, state.velocity, state.deviated,
     )  # fmt: skip
     # An a0 move that turned at waypoints is swept from the last waypoint it reached: the
     # pieces before lie on the navmesh path, and a chord across them would cut corners.
-    flat_previous = previous.reshape(total, 2)
     for a in range(total):
         if waypoint_next[a] > next_before[a]:
-            flat_previous[a] = waypoints[a, waypoint_next[a] - 1]
-    segments, worlds, origins, cell_start, cell_segments, cell_size = static
-    hit_agent = _agent_contacts(positions, params[2]).reshape(total)
+            previous[a] = waypoints[a, waypoint_next[a] - 1]
+    hit_agent = _agent_contacts(positions, params.collision_distance).reshape(total)
     hit_static = _static_contacts(
-        previous, positions, params[3], segments, worlds, origins, cell_start, cell_segments, cell_size
-    ).reshape(total)
-    ended = _settle(
-        flat_pos, goals, actions, moved, hit_agent, hit_static, trial_steps, travelled, params[4],
-        max_steps, params[5], params[6], params[7], params[8], rewards, outcomes,
-    )  # fmt: skip
-    if params[9] != 0.0:
-        crowded = _agent_contacts(positions, params[10]).reshape(total)
+        previous.reshape(positions.shape), positions, params.agent_radius, static.segments, static.worlds,
+        static.origins, static.cell_start, static.cell_segments, static.cell_size,
+    ).reshape(total)  # fmt: skip
+    ended = _settle(state, actions, hit_agent, hit_static, params)
+    crowding = params.rewards.crowding
+    if crowding != 0.0:
+        crowded = _agent_contacts(positions, params.crowding_distance).reshape(total)
         for a in range(total):
             if crowded[a]:
-                rewards[a] += params[9]
+                state.step_rewards[a] += crowding
+    return ended
+
+
+@nb.njit(cache=True)
+def _settle(
+    state: AgentState, actions: np.ndarray, hit_agent: np.ndarray, hit_static: np.ndarray, params: StepParams
+) -> int:
+    """Outcomes and rewards of one step for every agent; returns how many trials ended."""
+    ended = 0
+    terms = params.rewards
+    r2 = params.arrival_radius * params.arrival_radius
+    positions, goals, trial_steps = state.positions, state.goals, state.trial_steps
+    for a in range(positions.shape[0]):
+        trial_steps[a] += 1
+        state.travelled[a] += state.moved[a]
+        reward = terms.step
+        if actions[a] == NAVIGATE:
+            reward += terms.navigation
+        dx = positions[a, 0] - goals[a, 0]
+        dy = positions[a, 1] - goals[a, 1]
+        outcome = 0
+        if hit_static[a]:
+            outcome = Outcome.COLLIDED_STATIC
+        elif hit_agent[a]:
+            outcome = Outcome.COLLIDED_AGENT
+        elif dx * dx + dy * dy <= r2:
+            outcome = Outcome.ARRIVED
+        elif trial_steps[a] >= params.max_trial_steps:
+            outcome = Outcome.TIMEOUT
+        if outcome == Outcome.ARRIVED:
+            reward += terms.arrival
+        elif outcome == Outcome.COLLIDED_AGENT or outcome == Outcome.COLLIDED_STATIC:
+            reward += terms.collision
+        state.step_rewards[a] = reward
+        state.outcomes[a] = outcome
+        if outcome != 0:
+            ended += 1
     return ended
 
 
 @nb.njit(cache=True, nogil=True)
 def _sense(
     agents: np.ndarray,
-    positions: np.ndarray,
-    headings: np.ndarray,
-    basis: np.ndarray,
-    static: tuple,
-    goals: np.ndarray,
-    waypoints: np.ndarray,
-    waypoint_count: np.ndarray,
-    waypoint_next: np.ndarray,
-    velocity: np.ndarray,
-    params: np.ndarray,
-    with_goal: bool,
+    state: AgentState,
+    static: StaticArrays,
+    params: SenseParams,
     observations: np.ndarray,
     seen: np.ndarray,
 ) -> None:
-    """Observations of ``agents`` and how many distinct agents each one's rays hit (compiled).
-
-    ``params`` = r, ray range, arena side, v0.
-    """
-    segments, worlds, origins, cell_start, cell_segments, cell_size = static
+    """Observations of ``agents`` and how many distinct agents each one's rays hit (compiled)."""
+    total = state.headings.size
+    n = params.agent_count
     distance, hit = _cast_rays(
-        positions, headings, basis, params[0], params[1], agents, segments, worlds, origins,
-        cell_start, cell_segments, cell_size,
+        state.positions.reshape(total // n, n, 2), state.headings.reshape(total // n, n), params.basis,
+        params.agent_radius, params.ray_range, agents, static.segments, static.worlds, static.origins,
+        static.cell_start, static.cell_segments, static.cell_size,
     )  # fmt: skip
-    total = headings.size
-    encode_observations(
-        distance, hit, agents, positions.reshape(total, 2), headings.reshape(total), goals, waypoints,
-        waypoint_count, waypoint_next, velocity, params[1], params[2], params[3], with_goal, observations,
-    )  # fmt: skip
-    stamp = np.full(positions.shape[1], -1, dtype=np.int64)
+    encode_observations(distance, hit, agents, state, params, observations)
+    stamp = np.full(n, -1, dtype=np.int64)
     for row in range(agents.shape[0]):
         count = 0
         for j in range(hit.shape[1]):
@@ -248,190 +259,121 @@ def _check_actions(actions: np.ndarray, deviated: np.ndarray, action_mask: np.nd
 
 
 @nb.njit(cache=True, nogil=True)
-def _step_kernel(trial_state: tuple, step_state: tuple, restart: tuple, status: np.ndarray) -> int:
+def _step_kernel(
+    state: AgentState,
+    step: StepArrays,
+    closed: ClosedTrials,
+    static: StaticArrays,
+    params: StepParams,
+    sense: SenseParams,
+    restart: RestartState,
+    status: np.ndarray,
+) -> int:
     """One whole step in one compiled call, when it can; returns trials ended.
 
-    ``trial_state`` is `World._trial_state()`, ``step_state`` `World._step_state(...)`
-    and ``restart`` `World._restart_state()`. First the actions are checked, changing
-    nothing: `INVALID_ACTIONS` when one is out of range or masked, `REPLAN`
-    when a deviated agent chose a0 (the caller replans it and calls again). Then
-    `_advance` and the step's rewards. When no trial ended, every agent is observed.
-    Else `_close_trials`, then, for one world whose slots have fixed region pairs and
-    at most `_POOLED_SLOTS` ended agents, `trials.start_trials_from_pools` and, once it
-    is DONE, every agent is observed. ``status`` gets that call's (code, row, needed),
-    or `NOT_RESTARTED` when it was not made: the caller finishes the step.
+    First the actions are checked, changing nothing: `INVALID_ACTIONS` when one is out of
+    range or masked, `REPLAN` when a deviated agent chose a0 (the caller replans it and
+    calls again). Then `_advance` and the step's rewards. When no trial ended, every agent
+    is observed. Else `_close_trials`, then, for one world whose slots have fixed region
+    pairs (``restart.slot_pairs``) and at most `_POOLED_SLOTS` ended agents,
+    `trials.start_trials_from_pools` and, once it is DONE, every agent is observed.
+    ``status`` gets that call's (code, row, needed), or `NOT_RESTARTED` when it was not
+    made: the caller finishes the step.
     """
-    (
-        pos, head, starts, goals, shortest, travelled, trial_steps, velocity, deviated,
-        waypoints, waypoint_count, waypoint_next,
-    ) = trial_state  # fmt: skip
-    (
-        positions, headings, actions, previous, moved, step_rewards, outcomes, static, advance_params,
-        max_steps, action_mask, agents, basis, sense_params, with_goal, observations, seen, rewards,
-        close_buffers,
-    ) = step_state  # fmt: skip
-    code = _check_actions(actions, deviated, action_mask)
+    code = _check_actions(step.actions, state.deviated, step.action_mask)
     if code != 0:
         return code
-    ended = _advance(
-        positions, previous, headings, actions, waypoints, waypoint_count, waypoint_next, moved,
-        velocity, deviated, goals, trial_steps, travelled, static, advance_params, max_steps,
-        step_rewards, outcomes,
-    )  # fmt: skip
-    rewards[:] = step_rewards
-    sense = (
-        positions, headings, basis, static, goals, waypoints, waypoint_count, waypoint_next, velocity,
-        sense_params, with_goal,
-    )  # fmt: skip
+    ended = _advance(state, step.actions, static, params)
+    step.rewards[:] = state.step_rewards
+    everyone = np.arange(state.headings.size)
     if ended == 0:
-        _sense(agents, *sense, observations, seen)
+        _sense(everyone, state, static, sense, step.observations, step.seen)
         return 0
-    _close_trials(
-        ended, outcomes, step_rewards, rewards, sense, positions.shape[1], starts, goals, shortest,
-        travelled, trial_steps, *close_buffers,
-    )  # fmt: skip
+    _close_trials(ended, state, step.rewards, closed, static, sense)
     status[0] = NOT_RESTARTED
-    (
-        slot_pairs, pool_starts, pool_goals, pool_length, pool_next, pending, separation2, min_trip,
-        arrival, planner,
-    ) = restart  # fmt: skip
-    if slot_pairs.shape[0] == 0 or ended > _POOLED_SLOTS:
+    if restart.slot_pairs.shape[0] == 0 or ended > _POOLED_SLOTS:
         return ended
-    ids = close_buffers[1][:ended]
+    ids = closed.agents[:ended]
     for a in ids:
-        pending[a] = True
+        restart.pending[a] = True
     status[0], status[1], status[2] = start_trials_from_pools(
-        ids, slot_pairs[ids], 0, pool_starts, pool_goals, pool_length, pool_next, positions[0], pending,
-        separation2, min_trip, arrival, planner, trial_state,
-    )  # fmt: skip
+        ids, restart.slot_pairs[ids], 0, restart, state.positions[: params.agent_count], state
+    )
     if status[0] == DONE:
-        _sense(agents, *sense, observations, seen)
+        _sense(everyone, state, static, sense, step.observations, step.seen)
     return ended
 
 
 @nb.njit(cache=True)
 def _close_trials(
     count: int,
-    outcomes: np.ndarray,
-    step_rewards: np.ndarray,
+    state: AgentState,
     rewards: np.ndarray,
-    sense: tuple,
-    agent_count: int,
-    starts: np.ndarray,
-    goals: np.ndarray,
-    shortest: np.ndarray,
-    travelled: np.ndarray,
-    trial_steps: np.ndarray,
-    trials: np.ndarray,
-    ended: np.ndarray,
-    final_observations: np.ndarray,
-    final_seen: np.ndarray,
-    last_rewards: np.ndarray,
-    last_outcomes: np.ndarray,
+    closed: ClosedTrials,
+    static: StaticArrays,
+    sense: SenseParams,
 ) -> None:
     """Step 6's first half for the ``count`` ended agents (compiled), into the first
-    ``count`` rows of the buffers: their ids (``ended``), final observations, last
-    rewards and outcomes, and trial records (``trials``); the new trial's zero reward
-    into ``rewards``."""
+    ``count`` rows of ``closed``: their ids, final observations, last rewards and
+    outcomes, and trial records; the new trial's zero reward into ``rewards``."""
     k = 0
-    for a in range(outcomes.shape[0]):
-        if outcomes[a] != 0:
-            ended[k] = a
+    for a in range(state.outcomes.shape[0]):
+        if state.outcomes[a] != 0:
+            closed.agents[k] = a
             k += 1
-    ids = ended[:count]
-    _sense(ids, *sense, final_observations, final_seen)
-    _fill_records(trials, ids, agent_count, starts, goals, shortest, travelled, trial_steps, outcomes)
+    ids = closed.agents[:count]
+    _sense(ids, state, static, sense, closed.observations, closed.seen)
+    _fill_records(closed.records, ids, state)
     for i in range(count):
         a = ids[i]
-        last_rewards[i] = step_rewards[a]
-        last_outcomes[i] = outcomes[a]
+        closed.rewards[i] = state.step_rewards[a]
+        closed.outcomes[i] = state.outcomes[a]
         rewards[a] = 0.0
 
 
 @nb.njit(cache=True)
 def _start_trials_and_sense(
-    pool_call: tuple, agents: np.ndarray, sense: tuple, observations: np.ndarray, seen: np.ndarray
+    agents: np.ndarray,
+    pairs: np.ndarray,
+    first_row: int,
+    restart: RestartState,
+    world_positions: np.ndarray,
+    state: AgentState,
+    static: StaticArrays,
+    sense: SenseParams,
+    observations: np.ndarray,
+    seen: np.ndarray,
 ) -> tuple[int, int, int]:
-    """`trials.start_trials_from_pools(*pool_call)`, then, once it is DONE, the `_sense`
-    of ``agents`` in the same call."""
-    code, row, needed = start_trials_from_pools(*pool_call)
+    """`trials.start_trials_from_pools` (its arguments first), then, once it is DONE,
+    the `_sense` of every agent in the same call."""
+    code, row, needed = start_trials_from_pools(agents, pairs, first_row, restart, world_positions, state)
     if code == DONE:
-        _sense(agents, *sense, observations, seen)
+        _sense(np.arange(state.headings.size), state, static, sense, observations, seen)
     return code, row, needed
 
 
 @nb.njit(cache=True)
-def _fill_records(
-    trials: np.ndarray,
-    ended: np.ndarray,
-    agent_count: int,
-    starts: np.ndarray,
-    goals: np.ndarray,
-    shortest: np.ndarray,
-    travelled: np.ndarray,
-    trial_steps: np.ndarray,
-    outcomes: np.ndarray,
-) -> None:
+def _fill_records(records: np.ndarray, ended: np.ndarray, state: AgentState) -> None:
     """Write the TRIAL_DTYPE record of each ended agent's trial."""
     for k in range(ended.shape[0]):
-        a, record = ended[k], trials[k]
+        a, record = ended[k], records[k]
         record.agent_id = a
-        record.start[0], record.start[1] = starts[a, 0], starts[a, 1]
-        record.goal[0], record.goal[1] = goals[a, 0], goals[a, 1]
-        record.shortest_length = shortest[a]
-        record.travelled_distance = travelled[a]
-        record.step_count = trial_steps[a]
-        record.outcome = outcomes[a]
+        record.start[0], record.start[1] = state.starts[a, 0], state.starts[a, 1]
+        record.goal[0], record.goal[1] = state.goals[a, 0], state.goals[a, 1]
+        record.shortest_length = state.shortest[a]
+        record.travelled_distance = state.travelled[a]
+        record.step_count = state.trial_steps[a]
+        record.outcome = state.outcomes[a]
 
 
-@nb.njit(cache=True)
-def _settle(
-    positions: np.ndarray,
-    goals: np.ndarray,
-    actions: np.ndarray,
-    moved: np.ndarray,
-    hit_agent: np.ndarray,
-    hit_static: np.ndarray,
-    trial_steps: np.ndarray,
-    travelled: np.ndarray,
-    arrival_radius: float,
-    max_steps: int,
-    reward_navigation: float,
-    reward_collision: float,
-    reward_arrival: float,
-    reward_step: float,
-    rewards: np.ndarray,
-    outcomes: np.ndarray,
-) -> int:
-    """Outcomes and rewards of one step for every agent; returns how many trials ended."""
-    ended = 0
-    r2 = arrival_radius * arrival_radius
-    for a in range(positions.shape[0]):
-        trial_steps[a] += 1
-        travelled[a] += moved[a]
-        reward = reward_step
-        if actions[a] == NAVIGATE:
-            reward += reward_navigation
-        dx = positions[a, 0] - goals[a, 0]
-        dy = positions[a, 1] - goals[a, 1]
-        outcome = 0
-        if hit_static[a]:
-            outcome = 3
-        elif hit_agent[a]:
-            outcome = 2
-        elif dx * dx + dy * dy <= r2:
-            outcome = 1
-        elif trial_steps[a] >= max_steps:
-            outcome = 4
-        if outcome == 1:
-            reward += reward_arrival
-        elif outcome == 2 or outcome == 3:
-            reward += reward_collision
-        rewards[a] = reward
-        outcomes[a] = outcome
-        if outcome != 0:
-            ended += 1
-    return ended
+class _AgentField:
+    """A `World` attribute that reads the field of the same name of its `AgentState`."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, world: World, owner: type | None = None) -> np.ndarray:
+        return getattr(world._agents, self.name)
 
 
 def _run_parallel(kernel, calls: list[tuple]) -> list:
@@ -461,6 +403,17 @@ class World:
             machine, busy with other work, W = 16 took 1.16-1.18 ms per step on 2 threads
             against 0.97-1.02 ms on one.
     """
+
+    # Flat (A, ...) per-agent arrays, views of the `AgentState` (rebuilt by each reset).
+    starts = _AgentField()
+    goals = _AgentField()
+    shortest = _AgentField()
+    travelled = _AgentField()
+    trial_steps = _AgentField()
+    velocity = _AgentField()
+    waypoints = _AgentField()
+    waypoint_count = _AgentField()
+    waypoint_next = _AgentField()
 
     def __init__(
         self,
@@ -501,14 +454,7 @@ class World:
         total = self.world_count * self.agent_count
         self._ids = np.arange(total, dtype=np.int32)
         self._all = np.arange(total, dtype=np.int64)
-        cfg = self.config
-        rw = cfg.rewards
-        self._advance_params = np.array([
-            cfg.speed, cfg.turn_rate_radians, cfg.collision_distance, cfg.agent_radius,
-            cfg.arrival_radius, rw.navigation, rw.collision, rw.arrival, rw.step, rw.crowding,
-            cfg.collision_distance + 2 * cfg.speed,
-        ])  # fmt: skip
-        self._ray_basis = ray_basis(cfg.ray_count)
+        self._step_params = StepParams.from_config(self.config, self.agent_count)
         mask = np.ones((total, ACTION_COUNT), dtype=bool)
         if self.config.mask_a0:
             mask[:, NAVIGATE] = False
@@ -526,16 +472,7 @@ class World:
             interrupted=_frozen(np.zeros(0, dtype=bool)),
             trials=_frozen(np.zeros(0, dtype=TRIAL_DTYPE)),
         )
-        # The first k rows of these hold the k ended trials of a step (`_close_trials`):
-        # records, ids, final observations, final seen counts, last rewards, outcomes.
-        self._close_buffers = (
-            np.empty(total, dtype=TRIAL_DTYPE),
-            np.empty(total, dtype=np.int64),
-            np.empty((total, self.spec.observation_size), dtype=np.float32),
-            np.empty(total, dtype=np.int32),
-            np.empty(total, dtype=np.float32),
-            np.empty(total, dtype=np.int8),
-        )
+        self._closed = ClosedTrials.empty(total, self.spec.observation_size)
         self._pending = np.zeros(self.agent_count, dtype=bool)  # `start_trials_from_pools`
         self._restart_status = np.zeros(3, dtype=np.int64)
         self._ready = False
@@ -569,52 +506,42 @@ class World:
         self.arena_size = self.layouts[0].size
         self._separation2 = [spawner.separation**2 for spawner in self._spawners]
         self._planners = [navmesh.planner_arrays for navmesh in self._navmeshes]
-        spawner, pools = self._spawners[0], self._pools[0]
+        spawner = self._spawners[0]
         slot_pairs = spawner.slot_pairs
         if w_count > 1 or not spawner.pair_count or slot_pairs is None:
             slot_pairs = np.zeros(0, dtype=np.int64)  # the step kernel leaves restarts to Python
-        self._restart_state = (
-            slot_pairs, pools.starts, pools.goals, pools.length, pools.next, self._pending,
-            self._separation2[0], cfg.min_trip_length, cfg.arrival_radius, self._planners[0],
-        )  # fmt: skip
+        # One world's pools and rules per world; the step kernel's also has the slots' pairs.
+        self._restarts = [
+            RestartState.of(
+                self._pools[w], np.zeros(0, dtype=np.int64), self._pending, self._separation2[w],
+                cfg.min_trip_length, cfg.arrival_radius, self._planners[w],
+            )  # fmt: skip
+            for w in range(w_count)
+        ]
+        self._restart = self._restarts[0]._replace(slot_pairs=slot_pairs)
         static = StaticIndex.build(
             [layout.segments() for layout in self.layouts],
             np.array([layout.half_size for layout in self.layouts]),
             cfg.ray_range + cfg.agent_radius,
         )
-        self._static_arrays = (
-            static.segments, static.worlds, static.origins, static.cell_start, static.cell_segments,
-            float(static.cell_size),
-        )  # fmt: skip
-        # A chunk's static index is the rows of its worlds: they hold global segment and cell offsets.
-        self._chunk_static = [
-            (static.segments, static.worlds[w0:w1], static.origins[w0:w1], static.cell_start,
-             static.cell_segments, float(static.cell_size))
-            for w0, w1 in self._chunk_bounds
-        ]  # fmt: skip
-        self._sense_params = np.array([cfg.agent_radius, cfg.ray_range, self.arena_size, cfg.speed])
-        self.positions = np.zeros((w_count, n, 2))
-        self.headings = np.zeros((w_count, n))
-        self._pos = self.positions.reshape(total, 2)
-        self._head = self.headings.reshape(total)
-        self._previous = np.zeros_like(self.positions)
-        self.goals = np.zeros((total, 2))
-        self.starts = np.zeros((total, 2))
-        self.shortest = np.zeros(total)
-        self.travelled = np.zeros(total)
-        self.trial_steps = np.zeros(total, dtype=np.int32)
-        self.velocity = np.zeros(total)
-        self._moved = np.zeros(total)
-        self._deviated = np.zeros(total, dtype=bool)
-        self._rewards = np.zeros(total, dtype=np.float32)
-        self._outcomes = np.zeros(total, dtype=np.int8)
-        self.waypoints = np.zeros((total, 8, 2))
-        self.waypoint_count = np.zeros(total, dtype=np.int64)
-        self.waypoint_next = np.zeros(total, dtype=np.int64)
+        # Its per-world rows hold global segment and cell offsets: a chunk's index is its worlds' rows.
+        self._static = StaticArrays.from_index(static)
+        self._sense_params = SenseParams.from_config(cfg, n, ray_basis(cfg.ray_count), self.arena_size)
+        self._agents = AgentState.zeros(total)
         for w in range(w_count):
             self._start_trials(w, np.arange(n))
         self._ready = True
         return self._batch(np.zeros(total, dtype=np.float32), *self._observe(self._all))
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(W, N, 2) agent centres, a view of the flat `AgentState.positions`."""
+        return self._agents.positions.reshape(self.world_count, self.agent_count, 2)
+
+    @property
+    def headings(self) -> np.ndarray:
+        """(W, N) headings in radians, a view of the flat `AgentState.headings`."""
+        return self._agents.headings.reshape(self.world_count, self.agent_count)
 
     def navmesh(self, world: int) -> NavMesh:
         """The navmesh world ``world`` plans on (rebuilt by each reset; never mutated)."""
@@ -632,23 +559,26 @@ class World:
         seen = np.empty(total, dtype=np.int32)
         rewards = np.empty(total, dtype=np.float32)
         status = self._restart_status
+        step = StepArrays(acts, self._mask, obs, seen, rewards)
         while True:
             ended_count = _step_kernel(
-                self._trial_state(), self._step_state(acts, obs, seen, rewards), self._restart_state, status
-            )
+                self._agents, step, self._closed, self._static, self._step_params, self._sense_params,
+                self._restart, status,
+            )  # fmt: skip
             if ended_count == INVALID_ACTIONS:
                 raise self._action_error(acts)
             if ended_count != REPLAN:
                 break
-            self._replan(np.flatnonzero(self._deviated & (acts == NAVIGATE)))
+            self._replan(np.flatnonzero(self._agents.deviated & (acts == NAVIGATE)))
         if ended_count == 0:
             return self._batch(rewards, obs, seen)
-        records, ids, final_obs, _, last_rewards, last_outcomes = self._close_buffers
-        ended = ids[:ended_count]
-        outcomes = last_outcomes[:ended_count].copy()
+        closed = self._closed
+        ended = closed.agents[:ended_count]
+        outcomes = closed.outcomes[:ended_count].copy()
         terminal = (
-            ended.astype(np.int32), final_obs[:ended_count].copy(), last_rewards[:ended_count].copy(),
-            outcomes, outcomes == _TIMEOUT, records[:ended_count].copy(),
+            ended.astype(np.int32), closed.observations[:ended_count].copy(),
+            closed.rewards[:ended_count].copy(), outcomes, outcomes == _TIMEOUT,
+            closed.records[:ended_count].copy(),
         )  # fmt: skip
         if status[0] == DONE:  # the kernel restarted the trials and observed every agent
             sensed = True
@@ -674,48 +604,44 @@ class World:
         """`step` with the worlds split into chunks stepped in parallel (same results).
 
         The actions are checked for every world first, so a refused step changes nothing;
-        then each chunk runs `_step_kernel` on views of its agents (it senses its agents
-        when none of its trials ended); ended trials are re-initialised in world order,
-        as `step` does; then the chunks that had ended trials are sensed in parallel.
+        then each chunk runs `_step_kernel` on views of its agents and worlds
+        (`state.chunk`; it senses its agents when none of its trials ended); ended trials
+        are re-initialised in world order, as `step` does; then the chunks that had ended
+        trials are sensed in parallel.
         """
         n, total = self.agent_count, len(self._all)
         obs = np.empty((total, self.spec.observation_size), dtype=np.float32)
         seen = np.empty(total, dtype=np.int32)
         rewards = np.empty(total, dtype=np.float32)
         while True:
-            code = _check_actions(acts, self._deviated, self._mask)
+            code = _check_actions(acts, self._agents.deviated, self._mask)
             if code == INVALID_ACTIONS:
                 raise self._action_error(acts)
             if code != REPLAN:
                 break
-            self._replan(np.flatnonzero(self._deviated & (acts == NAVIGATE)))
-        trial, state = self._trial_state(), self._step_state(acts, obs, seen, rewards)
-        calls = []
-        for c, (w0, w1) in enumerate(self._chunk_bounds):
-            a0, a1 = w0 * n, w1 * n
-            agents = slice(a0, a1)
-            step_state = (
-                *(x[w0:w1] for x in state[:2]), state[2][agents], state[3][w0:w1],
-                *(x[agents] for x in state[4:7]), self._chunk_static[c], *state[8:10], state[10][agents],
-                self._all[: a1 - a0], *state[12:15], *(x[agents] for x in state[15:18]),
-                tuple(x[agents] for x in state[18]),
+            self._replan(np.flatnonzero(self._agents.deviated & (acts == NAVIGATE)))
+        step = StepArrays(acts, self._mask, obs, seen, rewards)
+        calls = [
+            (
+                chunk(self._agents, w0, w1, n), chunk(step, w0, w1, n), chunk(self._closed, w0, w1, n),
+                chunk(self._static, w0, w1, n), self._step_params, self._sense_params, self._restart,
+                np.zeros(3, np.int64),
             )  # fmt: skip
-            calls.append(
-                (tuple(x[agents] for x in trial), step_state, self._restart_state, np.zeros(3, np.int64))
-            )
+            for w0, w1 in self._chunk_bounds
+        ]
         counts = _run_parallel(_step_kernel, calls)
         if not any(counts):
             return self._batch(rewards, obs, seen)
-        records, ids, final_obs, _, last_rewards, last_outcomes = self._close_buffers
+        closed = self._closed
         parts: list[list[np.ndarray]] = [[], [], [], [], []]
         for (w0, _), count in zip(self._chunk_bounds, counts, strict=True):
             if count:
                 rows = slice(w0 * n, w0 * n + count)
-                chunk_records = records[rows].copy()
+                chunk_records = closed.records[rows].copy()
                 chunk_records["agent_id"] += w0 * n
                 for part, value in zip(parts, (
-                    ids[rows] + w0 * n, final_obs[rows], last_rewards[rows], last_outcomes[rows],
-                    chunk_records,
+                    closed.agents[rows] + w0 * n, closed.observations[rows], closed.rewards[rows],
+                    closed.outcomes[rows], chunk_records,
                 ), strict=True):  # fmt: skip
                     part.append(value)
         ended, final, last, outcomes, trials = (np.concatenate(part) for part in parts)
@@ -723,17 +649,14 @@ class World:
         worlds = ended // n
         for w in np.unique(worlds):
             self._start_trials(int(w), ended[worlds == w] % n)
-        sense = self._sense_state()
-        calls = []
-        for c, ((w0, w1), count) in enumerate(zip(self._chunk_bounds, counts, strict=True)):
-            if count:
-                a0, a1 = w0 * n, w1 * n
-                agents = slice(a0, a1)
-                calls.append((
-                    self._all[: a1 - a0], *(x[w0:w1] for x in sense[:2]), sense[2],
-                    self._chunk_static[c], *(x[agents] for x in sense[4:9]), *sense[9:],
-                    obs[agents], seen[agents],
-                ))  # fmt: skip
+        calls = [
+            (
+                self._all[: (w1 - w0) * n], chunk(self._agents, w0, w1, n), chunk(self._static, w0, w1, n),
+                self._sense_params, obs[w0 * n : w1 * n], seen[w0 * n : w1 * n],
+            )  # fmt: skip
+            for (w0, w1), count in zip(self._chunk_bounds, counts, strict=True)
+            if count
+        ]
         _run_parallel(_sense, calls)
         return StepBatch(self._ids, obs, rewards, self._update_mask(), *terminal, seen)
 
@@ -809,9 +732,11 @@ class World:
             return self._mask
         mask = self._action_mask.copy()
         if cfg.mask_blocked_moves:
+            static = self._static
             blocked = _blocked_moves(
-                self.positions, self.headings, cfg.agent_radius, cfg.speed, *self._static_arrays
-            ).reshape(-1, 2)
+                self.positions, self.headings, cfg.agent_radius, cfg.speed, static.segments, static.worlds,
+                static.origins, static.cell_start, static.cell_segments, static.cell_size,
+            ).reshape(-1, 2)  # fmt: skip
             mask[:, FORWARD] &= ~blocked[:, 0]
             mask[:, BACKWARD] &= ~blocked[:, 1]
         if cfg.mask_contact_moves:
@@ -827,12 +752,14 @@ class World:
         """(A, 3, 2): where a0, a2 and a5 would put each agent this step. A deviated agent's
         a0 follows the path it would replan before moving (`_replan`), planned here on copies."""
         cfg = self.config
+        agent = self._agents
         ends = move_ends(
-            self._pos, self._head, self.waypoints, self.waypoint_count, self.waypoint_next, cfg.speed
-        )
+            agent.positions, agent.headings, agent.waypoints, agent.waypoint_count, agent.waypoint_next,
+            cfg.speed,
+        )  # fmt: skip
         if cfg.mask_a0:
             return ends
-        deviated = np.flatnonzero(self._deviated)
+        deviated = np.flatnonzero(self._agents.deviated)
         plans = list(self._plans(deviated))
         self._planned = dict.fromkeys(deviated.tolist()) | dict(plans)
         if plans:
@@ -843,7 +770,9 @@ class World:
                 waypoints[row, : len(path)] = path
             count = np.array([len(path) for _, path in plans], dtype=np.int64)
             first = np.ones(len(plans), dtype=np.int64)  # as `_set_path`
-            replanned = move_ends(self._pos[agents], self._head[agents], waypoints, count, first, cfg.speed)
+            replanned = move_ends(
+                agent.positions[agents], agent.headings[agents], waypoints, count, first, cfg.speed
+            )
             ends[agents, 0] = replanned[:, 0]
         return ends
 
@@ -855,27 +784,7 @@ class World:
         return obs, seen
 
     def _sense_into(self, agents: np.ndarray, obs: np.ndarray, seen: np.ndarray) -> None:
-        _sense(agents, *self._sense_state(), obs, seen)
-
-    def _step_state(
-        self, actions: np.ndarray, obs: np.ndarray, seen: np.ndarray, rewards: np.ndarray
-    ) -> tuple:
-        """What `_step_kernel` reads and writes besides the trial state."""
-        cfg = self.config
-        return (
-            self.positions, self.headings, actions, self._previous, self._moved, self._rewards,
-            self._outcomes, self._static_arrays, self._advance_params, cfg.max_trial_steps, self._mask,
-            self._all, self._ray_basis, self._sense_params, cfg.observation == "default", obs, seen,
-            rewards, self._close_buffers,
-        )  # fmt: skip
-
-    def _sense_state(self) -> tuple:
-        """What `_sense` reads besides the agents it observes (its arguments 2 to 12)."""
-        return (
-            self.positions, self.headings, self._ray_basis, self._static_arrays, self.goals,
-            self.waypoints, self.waypoint_count, self.waypoint_next, self.velocity, self._sense_params,
-            self.config.observation == "default",
-        )  # fmt: skip
+        _sense(agents, self._agents, self._static, self._sense_params, obs, seen)
 
     def _batch(self, rewards: np.ndarray, obs: np.ndarray, seen: np.ndarray) -> StepBatch:
         """The batch of a step (or reset) in which no trial ended."""
@@ -944,15 +853,12 @@ class World:
     ) -> tuple[int, int, int]:
         """One `start_trials_from_pools` call from ``row``, observing every agent after it
         when it is DONE and ``sense_into`` is given."""
-        pools, cfg = self._pools[world], self.config
-        pool_call = (
-            agents, pairs, row, pools.starts, pools.goals, pools.length, pools.next,
-            self.positions[world], self._pending, self._separation2[world], cfg.min_trip_length,
-            cfg.arrival_radius, self._planners[world], self._trial_state(),
-        )  # fmt: skip
+        n = self.agent_count
+        world_positions = self._agents.positions[world * n : (world + 1) * n]
+        call = (agents, pairs, row, self._restarts[world], world_positions)
         if sense_into is None:
-            return start_trials_from_pools(*pool_call)
-        return _start_trials_and_sense(pool_call, self._all, self._sense_state(), *sense_into)
+            return start_trials_from_pools(*call, self._agents)
+        return _start_trials_and_sense(*call, self._agents, self._static, self._sense_params, *sense_into)
 
     def _start_sampled_trials(self, world: int, slots: np.ndarray) -> None:
         """The general path: `Spawner.sample`, then plan, until every slot has a trial."""
@@ -995,16 +901,7 @@ class World:
             self._grow_waypoints(int(np.diff(offsets).max()))
         install_trials(
             agents, rows, starts, goals, headings, waypoints, offsets, lengths,
-            self.config.arrival_radius, self._trial_state(),
-        )  # fmt: skip
-
-    def _trial_state(self) -> tuple:
-        """The per-agent trial arrays `trials.install_trials` writes (rebuilt per call:
-        the waypoint buffer is replaced when it grows)."""
-        return (
-            self._pos, self._head, self.starts, self.goals, self.shortest, self.travelled,
-            self.trial_steps, self.velocity, self._deviated, self.waypoints, self.waypoint_count,
-            self.waypoint_next,
+            self.config.arrival_radius, self._agents,
         )  # fmt: skip
 
     def _replan(self, agents: np.ndarray) -> None:
@@ -1018,7 +915,7 @@ class World:
                 self._set_path(agent, path)
         for agent, path in self._plans(fresh):
             self._set_path(agent, path)
-        self._deviated[agents] = False
+        self._agents.deviated[agents] = False
 
     def _plans(self, agents: np.ndarray) -> Iterator[tuple[int, np.ndarray]]:
         """(agent, waypoints) of a new path from where each of ``agents`` stands to its goal;
@@ -1027,7 +924,7 @@ class World:
         for w in np.unique(worlds):
             chosen = agents[worlds == w]
             waypoints, offsets, lengths = self._navmeshes[w].plan_paths(
-                self._pos[chosen], self.goals[chosen]
+                self._agents.positions[chosen], self.goals[chosen]
             )
             for i, a in enumerate(chosen):
                 if np.isfinite(lengths[i]):
@@ -1038,7 +935,7 @@ class World:
         if needed > self.waypoints.shape[1]:
             grown = np.zeros((len(self.waypoints), 2 * needed, 2))
             grown[:, : self.waypoints.shape[1]] = self.waypoints
-            self.waypoints = grown
+            self._agents = self._agents._replace(waypoints=grown)
 
     def _set_path(self, agent: int, path: np.ndarray) -> None:
         self._grow_waypoints(len(path))
