@@ -30,9 +30,10 @@ trials, as ML-Agents agents do.
 from __future__ import annotations
 
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -137,6 +138,12 @@ class _NoTerminal:
     outcomes: np.ndarray
     interrupted: np.ndarray
     trials: np.ndarray
+
+
+def _copy_records(raw: np.ndarray) -> np.ndarray:
+    """TRIAL_DTYPE records copied from ``raw``, their bytes as (k, itemsize) uint8 rows:
+    numpy's field-by-field copy of this dtype costs several times more."""
+    return np.ndarray(raw.shape[0], TRIAL_DTYPE, raw.copy())
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:
@@ -376,6 +383,19 @@ class _AgentField:
         return getattr(world._agents, self.name)
 
 
+def _resolve(kernel: Any, args: tuple) -> Callable[..., Any]:
+    """The overload of compiled ``kernel`` for the types of ``args``, to be called directly.
+
+    A numba dispatcher types every argument on every call; for the step kernel's named
+    containers, some 50 arrays, that is a sizeable part of a step of 80 agents. `World`
+    builds every array it passes to the step kernel (their dtypes, layouts and flags are
+    fixed by construction; the caller's actions are copied into an int64 buffer), so the
+    overload found for the first step after a reset fits every later one. ``compile``
+    loads it from numba's cache, or compiles it, as a plain call would.
+    """
+    return kernel.compile(tuple(kernel.typeof_pyval(arg) for arg in args))
+
+
 def _run_parallel(kernel, calls: list[tuple]) -> list:
     """``kernel(*call)`` for every call, the first on this thread and the others on helpers."""
     if len(calls) == 1:
@@ -473,8 +493,11 @@ class World:
             trials=_frozen(np.zeros(0, dtype=TRIAL_DTYPE)),
         )
         self._closed = ClosedTrials.empty(total, self.spec.observation_size)
+        self._closed_raw = self._closed.records.view(np.uint8).reshape(total, TRIAL_DTYPE.itemsize)
         self._pending = np.zeros(self.agent_count, dtype=bool)  # `start_trials_from_pools`
         self._restart_status = np.zeros(3, dtype=np.int64)
+        self._actions = np.zeros(total, dtype=np.int64)  # the step's actions, as the kernels read them
+        self._step_call: Callable[..., int] | None = None  # `_resolve(_step_kernel, ...)`
         self._ready = False
 
     # ----------------------------------------------------------------- life cycle
@@ -528,6 +551,7 @@ class World:
         self._static = StaticArrays.from_index(static)
         self._sense_params = SenseParams.from_config(cfg, n, ray_basis(cfg.ray_count), self.arena_size)
         self._agents = AgentState.zeros(total)
+        self._step_call = None
         for w in range(w_count):
             self._start_trials(w, np.arange(n))
         self._ready = True
@@ -561,10 +585,13 @@ class World:
         status = self._restart_status
         step = StepArrays(acts, self._mask, obs, seen, rewards)
         while True:
-            ended_count = _step_kernel(
+            args = (
                 self._agents, step, self._closed, self._static, self._step_params, self._sense_params,
                 self._restart, status,
             )  # fmt: skip
+            if self._step_call is None:  # after a reset, or a new waypoint buffer
+                self._step_call = _resolve(_step_kernel, args)
+            ended_count = self._step_call(*args)
             if ended_count == INVALID_ACTIONS:
                 raise self._action_error(acts)
             if ended_count != REPLAN:
@@ -578,7 +605,7 @@ class World:
         terminal = (
             ended.astype(np.int32), closed.observations[:ended_count].copy(),
             closed.rewards[:ended_count].copy(), outcomes, outcomes == _TIMEOUT,
-            closed.records[:ended_count].copy(),
+            _copy_records(self._closed_raw[:ended_count]),
         )  # fmt: skip
         if status[0] == DONE:  # the kernel restarted the trials and observed every agent
             sensed = True
@@ -637,7 +664,7 @@ class World:
         for (w0, _), count in zip(self._chunk_bounds, counts, strict=True):
             if count:
                 rows = slice(w0 * n, w0 * n + count)
-                chunk_records = closed.records[rows].copy()
+                chunk_records = _copy_records(self._closed_raw[rows])
                 chunk_records["agent_id"] += w0 * n
                 for part, value in zip(parts, (
                     closed.agents[rows] + w0 * n, closed.observations[rows], closed.rewards[rows],
@@ -691,14 +718,16 @@ class World:
     # ----------------------------------------------------------------- internals
 
     def _as_actions(self, actions: np.ndarray) -> np.ndarray:
-        """``actions`` as flat int64 ids; their values are checked by `_step_kernel`."""
+        """``actions`` as flat int64 ids in the World's buffer; their values are checked by
+        `_step_kernel`."""
         acts = np.asarray(actions)
         total = self.world_count * self.agent_count
         if acts.shape not in ((total,), (self.world_count, self.agent_count)):
             raise ValueError(f"actions: expected shape ({total},), got {acts.shape}")
         if acts.dtype.kind not in "iu":
             raise ValueError(f"actions: expected an integer dtype, got {acts.dtype}")
-        return acts.reshape(total).astype(np.int64, copy=False)
+        self._actions[:] = acts.reshape(total)
+        return self._actions
 
     def _action_error(self, acts: np.ndarray) -> ValueError:
         """The error for the first action `_step_kernel` rejected."""
@@ -936,6 +965,7 @@ class World:
             grown = np.zeros((len(self.waypoints), 2 * needed, 2))
             grown[:, : self.waypoints.shape[1]] = self.waypoints
             self._agents = self._agents._replace(waypoints=grown)
+            self._step_call = None
 
     def _set_path(self, agent: int, path: np.ndarray) -> None:
         self._grow_waypoints(len(path))
