@@ -396,13 +396,13 @@ def _resolve(kernel: Any, args: tuple) -> Callable[..., Any]:
     return kernel.compile(tuple(kernel.typeof_pyval(arg) for arg in args))
 
 
-def _run_parallel(kernel, calls: list[tuple]) -> list:
-    """``kernel(*call)`` for every call, the first on this thread and the others on helpers."""
+def _run_parallel(kernels: list[Callable[..., Any]], calls: list[tuple]) -> list:
+    """``kernels[i](*calls[i])`` for every i, the first on this thread and the others on helpers."""
     if len(calls) == 1:
-        return [kernel(*calls[0])]
+        return [kernels[0](*calls[0])]
     pool = _helpers()
-    futures = [pool.submit(kernel, *call) for call in calls[1:]]
-    first = kernel(*calls[0])
+    futures = [pool.submit(kernel, *call) for kernel, call in zip(kernels[1:], calls[1:], strict=True)]
+    first = kernels[0](*calls[0])
     return [first, *(future.result() for future in futures)]
 
 
@@ -498,6 +498,7 @@ class World:
         self._restart_status = np.zeros(3, dtype=np.int64)
         self._actions = np.zeros(total, dtype=np.int64)  # the step's actions, as the kernels read them
         self._step_call: Callable[..., int] | None = None  # `_resolve(_step_kernel, ...)`
+        self._chunk_calls: list[Callable[..., int]] | None = None  # the same, per chunk
         self._ready = False
 
     # ----------------------------------------------------------------- life cycle
@@ -551,7 +552,7 @@ class World:
         self._static = StaticArrays.from_index(static)
         self._sense_params = SenseParams.from_config(cfg, n, ray_basis(cfg.ray_count), self.arena_size)
         self._agents = AgentState.zeros(total)
-        self._step_call = None
+        self._step_call = self._chunk_calls = None
         for w in range(w_count):
             self._start_trials(w, np.arange(n))
         self._ready = True
@@ -656,7 +657,9 @@ class World:
             )  # fmt: skip
             for w0, w1 in self._chunk_bounds
         ]
-        counts = _run_parallel(_step_kernel, calls)
+        if self._chunk_calls is None:  # after a reset, or a new waypoint buffer
+            self._chunk_calls = [_resolve(_step_kernel, call) for call in calls]
+        counts = _run_parallel(self._chunk_calls, calls)
         if not any(counts):
             return self._batch(rewards, obs, seen)
         closed = self._closed
@@ -684,7 +687,7 @@ class World:
             for (w0, w1), count in zip(self._chunk_bounds, counts, strict=True)
             if count
         ]
-        _run_parallel(_sense, calls)
+        _run_parallel([_sense] * len(calls), calls)
         return StepBatch(self._ids, obs, rewards, self._update_mask(), *terminal, seen)
 
     def place(
@@ -965,7 +968,7 @@ class World:
             grown = np.zeros((len(self.waypoints), 2 * needed, 2))
             grown[:, : self.waypoints.shape[1]] = self.waypoints
             self._agents = self._agents._replace(waypoints=grown)
-            self._step_call = None
+            self._step_call = self._chunk_calls = None
 
     def _set_path(self, agent: int, path: np.ndarray) -> None:
         self._grow_waypoints(len(path))
