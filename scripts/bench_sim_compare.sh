@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Bench the simulator of two commits in one run on the same machine, pinned to one core,
-# alternating A (BASE_REV) and B (REV, default: this working tree) so that a busy spell
-# slows both alike; prints each run's agent-steps/s and the medians.
+# alternating A (BASE_REV) and B (REV, default: this working tree), in ABBA order, so that
+# a busy spell slows both alike; prints each run's agent-steps/s and the medians.
 #
 #   scripts/bench_sim_compare.sh BASE_REV [REV]
 #
@@ -71,7 +71,9 @@ done
 results=$tmp/results.txt
 : >"$results"
 for round in $(seq "$rounds"); do
-    for side in a b; do
+    order="a b"
+    if ((round % 2 == 0)); then order="b a"; fi  # ABBA: a drift in load favours neither
+    for side in $order; do
         tree_var=tree_$side
         rate=$(in_tree "${!tree_var}" -m swarmnav_server.cli.bench sim --scenario "$scenario" \
             --agents "$agents" --worlds "$worlds" --seconds "$seconds" --no-scaling --json |

@@ -21,7 +21,7 @@ import numpy as np
 
 from .navmesh import plan_compiled
 from .spawning import Spawner
-from .state import AgentState
+from .state import AgentState, Shared
 
 POOL_SIZE = 256  # candidates drawn per refill
 DONE, POOL_EMPTY, PATH_TOO_LONG = 0, 1, 2
@@ -54,15 +54,16 @@ class CandidatePools:
 
 
 class RestartState(NamedTuple):
-    """What `start_trials_from_pools` reads besides the agents: one world's pools and rules."""
+    """What `start_trials_from_pools` reads besides the agents: one world's pools and rules
+    (shared by every chunk: only the single-world step kernel restarts trials itself)."""
 
-    slot_pairs: np.ndarray  # (N,) int64 region pair of each slot; empty: the step kernel leaves
+    slot_pairs: Shared  # (N,) int64 region pair of each slot; empty: the step kernel leaves
     # restarts to Python (several worlds, or a spawner without fixed pairs)
-    pool_starts: np.ndarray  # `CandidatePools.starts`
-    pool_goals: np.ndarray
-    pool_length: np.ndarray
-    pool_next: np.ndarray
-    pending: np.ndarray  # (N,) bool: the world's slots that still wait for a start
+    pool_starts: Shared  # `CandidatePools.starts`
+    pool_goals: Shared
+    pool_length: Shared
+    pool_next: Shared
+    pending: Shared  # (N,) bool: the world's slots that still wait for a start
     separation2: float  # squared distance a start keeps from every other agent
     min_trip_length: float
     arrival_radius: float
