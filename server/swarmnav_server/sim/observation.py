@@ -91,11 +91,15 @@ def encode_observations(
     """
     positions, goals, waypoints = state.positions, state.goals, state.waypoints
     rays = distance.shape[1]
+    ray_range = params.ray_range
     for i in range(agents.shape[0]):
         a = agents[i]
+        # One loop per field over row views: the compiler vectorises these, not a fused loop.
+        row, row_distance, row_hit = out[i], distance[i], hit[i]
         for j in range(rays):
-            out[i, j] = distance[i, j] / params.ray_range
-            out[i, rays + j] = 1.0 if hit[i, j] >= 0 else 0.0
+            row[j] = row_distance[j] / ray_range
+        for j in range(rays):
+            row[rays + j] = 1.0 if row_hit[j] >= 0 else 0.0
         if not params.with_goal:
             continue
         c, s = np.cos(state.headings[a]), np.sin(state.headings[a])
