@@ -49,8 +49,14 @@ test: lint $(CHROMIUM)
 	$(PY) -m pytest -q
 	cd $(NODE_CLIENT) && SWARMNAV_SERVER=$(CURDIR)/$(VENV)/bin/swarmnav-server npm test
 
+# Ctrl-C stops the run after the update in progress, with a checkpoint, and exits 0 (a second one
+# aborts at once); `make train RUN=DIR RESUME=1` continues it with its own config. On a terminal
+# the trainer runs as a job of its own (`set -m`), so Ctrl-C reaches the trainer and not make,
+# which would report an interrupt whatever the trainer did.
 train: install
-	$(VENV)/bin/swarmnav-train --config $(CONFIG) --run-dir $(RUN)
+	@echo $(VENV)/bin/swarmnav-train $(if $(RESUME),--resume,--config $(CONFIG)) --run-dir $(RUN)
+	@if [ -t 0 ]; then set -m; fi; SWARMNAV_RESUME_COMMAND='make train RUN=$(RUN) RESUME=1' \
+	$(VENV)/bin/swarmnav-train $(if $(RESUME),--resume,--config $(CONFIG)) --run-dir $(RUN)
 
 bench: install
 	$(VENV)/bin/swarmnav-bench sim --scenario basic --agents 80 --worlds 1

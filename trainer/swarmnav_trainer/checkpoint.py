@@ -44,6 +44,7 @@ class TrainState:
     generator: torch.Generator  # action sampling and minibatch shuffling
     update: int = 0  # updates done
     agent_steps: int = 0  # agent-steps collected
+    elapsed_s: float = 0.0  # wall time of the run so far, over every session (--resume adds to it)
 
 
 def save_checkpoint(path: str | Path, state: TrainState, config: TrainConfig, extra: dict[str, Any]) -> None:
@@ -63,6 +64,7 @@ def save_checkpoint(path: str | Path, state: TrainState, config: TrainConfig, ex
         "python_rng": random.getstate(),
         "update": state.update,
         "agent_steps": state.agent_steps,
+        "elapsed_s": state.elapsed_s,
         **extra,
     }
     handle, temporary = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
@@ -138,3 +140,4 @@ def restore_state(payload: dict[str, Any], state: TrainState) -> None:
     random.setstate(payload["python_rng"])
     state.update = int(payload["update"])
     state.agent_steps = int(payload["agent_steps"])
+    state.elapsed_s = float(payload.get("elapsed_s", 0.0))  # checkpoints before it kept no wall time

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import csv
 import math
+import sys
+import time
 from pathlib import Path
 from typing import Any, Literal
 
@@ -39,10 +41,21 @@ def trial_metrics(trials: np.ndarray, returns: np.ndarray) -> dict[str, float]:
 LINE_EVERY = 10
 
 
+def clock(seconds: float) -> str:
+    """``seconds`` as H:MM:SS, as the lines and the final summary print the run's wall time."""
+    minutes, secs = divmod(round(seconds), 60)
+    return f"{minutes // 60}:{minutes % 60:02d}:{secs:02d}"
+
+
 class Reporter:
     """Writes each update's figures to TensorBoard (``tb/``), ``progress.csv`` and a bar
     (``progress=True``), a plain line every `LINE_EVERY` updates on stdout
-    (``progress="lines"``: logs, containers) or neither (``False``)."""
+    (``progress="lines"``: logs, containers) or neither (``False``).
+
+    Its clock is the whole run's: it starts at ``start_elapsed_s`` (the wall time of the
+    sessions before this one, from the checkpoint), so after ``--resume`` the bar's elapsed
+    time and average rate, and the lines' time, count the run from its first update.
+    """
 
     def __init__(
         self,
@@ -51,6 +64,7 @@ class Reporter:
         start_steps: int,
         progress: bool | Literal["lines"],
         history: list[dict[str, Any]],
+        start_elapsed_s: float = 0.0,
     ) -> None:
         from torch.utils.tensorboard import SummaryWriter  # tensorboard is imported only when training
 
@@ -64,7 +78,9 @@ class Reporter:
                 writer = csv.DictWriter(file, fieldnames=self._csv_fields, extrasaction="ignore")
                 writer.writeheader()
                 writer.writerows(self.history)
+        self._started = time.perf_counter() - start_elapsed_s
         self.bar = None
+        self.quiet = progress is False
         self.lines = progress == "lines"
         if progress is True:
             from tqdm import tqdm
@@ -72,8 +88,23 @@ class Reporter:
             self.bar = tqdm(
                 total=total_steps, initial=start_steps, unit="agent-step", unit_scale=True, dynamic_ncols=True
             )
+            # the whole run's clock and rate: tqdm counts from its own start and from `initial`
+            self.bar.start_t -= start_elapsed_s
+            self.bar.initial = 0
+            self.bar.refresh()
         self._last_steps = start_steps
         self._total_steps = total_steps
+
+    def elapsed(self) -> float:
+        """Wall time of the run so far, in seconds, over every session."""
+        return time.perf_counter() - self._started
+
+    def note(self, message: str) -> None:
+        """One line on stderr, above the bar if there is one (nothing when ``progress=False``)."""
+        if self.bar is not None:
+            self.bar.write(message, file=sys.stderr)
+        elif not self.quiet:
+            print(message, file=sys.stderr, flush=True)
 
     def log(self, update: int, agent_steps: int, figures: dict[str, float]) -> None:
         row = {"update": update, "agent_steps": agent_steps, **figures}
@@ -89,7 +120,8 @@ class Reporter:
             )
         elif self.lines and update % LINE_EVERY == 0:
             shown = " ".join(f"{label} {figures[key]:.3g}" for key, label in BAR_FIGURES.items())
-            print(f"update {update}: {agent_steps:,}/{self._total_steps:,} agent-steps, {shown}", flush=True)
+            steps = f"{agent_steps:,}/{self._total_steps:,} agent-steps"
+            print(f"update {update}: {steps}, {shown}, {clock(self.elapsed())} elapsed", flush=True)
         self._last_steps = agent_steps
 
     def _append_csv(self, row: dict[str, Any]) -> None:

@@ -35,8 +35,9 @@ from .config import TrainConfig, dump_yaml
 from .local_server import LocalServer
 from .model import ActorCritic
 from .ppo import ppo_update
-from .reporting import Reporter, trial_metrics
+from .reporting import Reporter, clock, trial_metrics
 from .rollout import Collector, CollectStats, Rollout, StepError
+from .threads import choose_threads
 from .validation import EDP, SCORE, Validator, is_better
 from .worlds import trained_world_config, world_overrides
 
@@ -66,10 +67,15 @@ class _StopRequested(Exception):
 
 @dataclass(frozen=True)
 class TrainResult:
-    updates: int
-    agent_steps: int
-    seconds: float
+    """Where a run stands when `train` returns: the whole run's totals, and this session's."""
+
+    updates: int  # updates of the whole run
+    agent_steps: int  # agent-steps of the whole run
+    seconds: float  # wall time of the whole run, over every session
     checkpoint: Path
+    session_updates: int = 0  # updates of this session (this call)
+    session_seconds: float = 0.0
+    finished: bool = True  # run.total_steps reached; False: stopped early, --resume continues
 
 
 def session_seed(run_seed: int, update: int, session: int, faults: int = 0) -> int:
@@ -187,20 +193,26 @@ class TrainingLoop:
         self.best_success_rate = payload.get("best_success_rate", -1.0) if payload is not None else -1.0
         self.best_score = payload.get("best_validation_score", -1.0) if payload is not None else -1.0
         self.best_edp = payload.get("best_validation_edp", math.nan) if payload is not None else math.nan
-        self.reporter = Reporter(run_dir, config.run.total_steps, self.state.agent_steps, progress, history)
+        self.reporter = Reporter(
+            run_dir, config.run.total_steps, self.state.agent_steps, progress, history, self.state.elapsed_s
+        )
         self.faults = 0  # rollouts dropped because a session was lost
         self.should_stop: Callable[[], bool] = lambda: False
+        self.session_updates = 0
+        self.elapsed_before = self.state.elapsed_s  # the sessions before this one
 
     def run(self, max_updates: int | None, should_stop: Callable[[], bool]) -> None:
         """Update until the step budget, the time budget or ``max_updates`` is spent, or
         ``should_stop()`` (asked after each update) says so."""
         started = time.perf_counter()
-        run, updates = self.config.run, 0
+        run, updates, start_steps = self.config.run, 0, self.state.agent_steps
         self.should_stop = should_stop
         try:
             while self.state.agent_steps < run.total_steps:
                 agent_steps, figures = self.update()
                 updates += 1
+                self.session_updates = updates
+                self.state.elapsed_s = self.reporter.elapsed()
                 minutes = (time.perf_counter() - started) / 60
                 stopping = should_stop()
                 last = (
@@ -212,6 +224,8 @@ class TrainingLoop:
                 figures.update(self.validate(last, stopping))
                 self.reporter.log(self.state.update, agent_steps, figures)
                 self.keep_best(figures)
+                if updates == 1 and not last:
+                    self.announce_best(time.perf_counter() - started, agent_steps - start_steps)
                 if last or self.state.update % run.checkpoint_every == 0:
                     self.checkpoint(reset=not last)
                 if last:
@@ -363,6 +377,33 @@ class TrainingLoop:
             self.best_success_rate = success
             save_checkpoint(self.run_dir / BEST_NAME, self.state, self.config, self._extra())
 
+    def best_update(self, update_steps: int) -> int:
+        """The update that will write the first ``best.pt``, given ``update_steps`` agent-steps
+        an update: the first validation (or the last update, if sooner); without validation,
+        the 50th update of this session at the earliest (which may be past the last)."""
+        update = self.state.update
+        last = update + math.ceil(max(self.config.run.total_steps - self.state.agent_steps, 0) / update_steps)
+        if self.validator is not None:
+            every = self.config.validation.every
+            return min((update // every + 1) * every, last)
+        return update + self.recent_trials.maxlen - len(self.recent_trials)
+
+    def announce_best(self, seconds: float, update_steps: int) -> None:
+        """After this session's first update: when ``best.pt`` will first be written, and
+        about how long from now at this update's pace."""
+        if (self.run_dir / BEST_NAME).exists():
+            return
+        best = self.best_update(max(update_steps, 1))
+        left = (best - self.state.update) * seconds
+        at = time.strftime("%H:%M", time.localtime(time.time() + left))
+        what = "the first validation (which writes best.pt)"
+        if self.validator is None:
+            what = "best.pt (the best training success over 50 updates)"
+        self.reporter.note(
+            f"swarmnav-train: no best.pt yet: {what} comes at update {best}, "
+            f"in about {clock(left)} (at about {at}) at {seconds:.1f} s an update"
+        )
+
     def _extra(self) -> dict:
         return {
             "progress": self.reporter.history,
@@ -414,13 +455,23 @@ def train(
         remove_partial_writes(run_dir / name)
     payload = read_checkpoint(run_dir / CHECKPOINT_NAME) if resume else None
     (run_dir / CONFIG_NAME).write_text(dump_yaml(config), encoding="utf-8")
-    if config.run.torch_threads:
-        torch.set_num_threads(config.run.torch_threads)
-    started = time.perf_counter()
-    with open_sessions(config, addresses, client_settings) as (clients, local_server):
-        loop = TrainingLoop(config, clients, run_dir, payload, progress, validator, local_server)
-        loop.run(max_updates, should_stop)
+    previous_threads = torch.get_num_threads()
+    pick = choose_threads(config.run.torch_threads)  # before the local server starts: it is not "other work"
+    log(f"{pick.threads} torch thread(s) ({pick.reason})")
+    torch.set_num_threads(pick.threads)
+    try:
+        with open_sessions(config, addresses, client_settings) as (clients, local_server):
+            loop = TrainingLoop(config, clients, run_dir, payload, progress, validator, local_server)
+            loop.run(max_updates, should_stop)
+    finally:
+        torch.set_num_threads(previous_threads)
     state = loop.state
     return TrainResult(
-        state.update, state.agent_steps, time.perf_counter() - started, run_dir / CHECKPOINT_NAME
+        state.update,
+        state.agent_steps,
+        state.elapsed_s,
+        run_dir / CHECKPOINT_NAME,
+        session_updates=loop.session_updates,
+        session_seconds=state.elapsed_s - loop.elapsed_before,
+        finished=state.agent_steps >= config.run.total_steps,
     )

@@ -8,11 +8,14 @@ config.yaml or checkpoints.
 from __future__ import annotations
 
 import argparse
+import os
+import shlex
 import signal
 import sys
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from swarmnav import SwarmnavError
 from swarmnav.credentials import CredentialsError, read_pem, resolve_client_token
@@ -21,6 +24,9 @@ from ..addresses import AddressError, expand_addresses
 from ..config import ConfigError, add_override_arguments, load_config, overrides_from_args
 from ..config_reference import PrintReference
 from .extra import needs_trainer_extra
+
+if TYPE_CHECKING:
+    from ..train import TrainResult
 
 
 def parser() -> argparse.ArgumentParser:
@@ -83,23 +89,37 @@ def client_settings(args: argparse.Namespace) -> dict:
     return settings
 
 
-class _StopOnSignal:
-    """SIGTERM / SIGINT: the first ends the run after the update in progress (with a
-    checkpoint, the sessions and the local server closed); a second exits at once.
+#: Set by `make train`: the command that resumes its run, printed instead of swarmnav-train's own.
+RESUME_COMMAND_ENV = "SWARMNAV_RESUME_COMMAND"
 
-    The handler only sets a flag: raising inside gRPC's or threading's code could leave
+
+class _StopOnSignal:
+    """SIGTERM / SIGINT / SIGHUP: the first ends the run after the update in progress
+    (with a checkpoint, the sessions and the local server closed; the trainer then exits
+    0); a second exits at once with 128 + the signal, losing the updates since the last
+    checkpoint. SIGHUP is left alone where it is ignored (``nohup``).
+
+    The handler only sets a flag and writes one line with ``os.write`` (no buffered print,
+    which a signal may interrupt): raising inside gRPC's or threading's code could leave
     a lock held and the shutdown waiting on it.
     """
 
-    signals = (signal.SIGTERM, signal.SIGINT)
-
     def __init__(self) -> None:
         self.received: int | None = None
+        self.signals = [signal.SIGTERM, signal.SIGINT]
+        if signal.getsignal(signal.SIGHUP) is not signal.SIG_IGN:
+            self.signals.append(signal.SIGHUP)
 
     def __call__(self, signum: int, frame: object) -> None:
         if self.received is not None:
             raise SystemExit(128 + signum)
         self.received = signum
+        name = signal.Signals(signum).name
+        message = (
+            f"\nswarmnav-train: {name}: stopping after the update in progress, with a checkpoint "
+            "(a second Ctrl-C or signal aborts at once, losing the updates since the last checkpoint)\n"
+        )
+        os.write(sys.stderr.fileno(), message.encode())
 
     def requested(self) -> bool:
         return self.received is not None
@@ -113,17 +133,46 @@ def main(argv: list[str] | None = None) -> int:
         return run(args, stop)
     previous = {signum: signal.signal(signum, stop) for signum in stop.signals}
     try:
-        code = run(args, stop)
+        return run(args, stop)  # a clean stop is a success: the run continues with --resume
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-    return 128 + stop.received if stop.received is not None and code == 0 else code
+
+
+def resume_command(args: argparse.Namespace, run_dir: str) -> str:
+    """The command that continues this run: `make train`'s (from its environment) or
+    swarmnav-train's, with the servers and credentials flags it was given (the config and
+    its overrides are in the checkpoint)."""
+    made = os.environ.get(RESUME_COMMAND_ENV)
+    if made:
+        return made
+    argv = ["swarmnav-train", "--run-dir", run_dir, "--resume"]
+    argv += [part for address in args.env for part in ("--env", address)]
+    for flag, value in (("--token-file", args.token_file), ("--tls-ca", args.tls_ca),
+                        ("--tls-server-name", args.tls_server_name)):  # fmt: skip
+        if value is not None:
+            argv += [flag, value]
+    if args.no_progress:
+        argv.append("--no-progress")
+    return shlex.join(argv)
+
+
+def summary(result: TrainResult) -> str:
+    """The last line: the whole run's totals and training time, then this session's if
+    the run was resumed (training time: from a session's first update to its last)."""
+    from ..reporting import clock
+
+    totals = f"{result.updates} updates, {result.agent_steps:,} agent-steps"
+    line = f"swarmnav-train: {totals} in {clock(result.seconds)}"
+    if result.session_updates != result.updates:
+        line += f" (this session: {result.session_updates} updates in {clock(result.session_seconds)})"
+    return f"{line}; checkpoint {result.checkpoint}"
 
 
 def run(args: argparse.Namespace, stop: _StopOnSignal) -> int:
     # torch comes with the trainer extra: imported here, so --help works without it
     from ..checkpoint import read_checkpoint
-    from ..train import CHECKPOINT_NAME, train
+    from ..train import BEST_NAME, CHECKPOINT_NAME, train
 
     overrides = overrides_from_args(args)
     try:
@@ -174,10 +223,12 @@ def run(args: argparse.Namespace, stop: _StopOnSignal) -> int:
     except (SwarmnavError, ValueError) as error:  # a server refused a request, or a bad checkpoint
         print(f"swarmnav-train: {error}", file=sys.stderr)
         return 1
-    print(
-        f"swarmnav-train: {result.updates} updates, {result.agent_steps:,} agent-steps in "
-        f"{result.seconds:.0f} s; checkpoint {result.checkpoint}"
-    )
+    print(summary(result), flush=True)
+    if not result.finished:
+        best = Path(run_dir) / BEST_NAME
+        kept = f"best.pt {best}" if best.exists() else "no best.pt yet"
+        resume = resume_command(args, run_dir)
+        print(f"swarmnav-train: stopped before run.total_steps ({kept}); resume: {resume}", flush=True)
     return 0
 
 
