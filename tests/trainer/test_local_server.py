@@ -66,8 +66,8 @@ def test_the_local_server_stops_with_the_trainer(tmp_path, sig, whole_group):
         assert wait_until(lambda: not alive(server), 15), "the local server outlived the trainer"
         if sig == signal.SIGKILL:
             assert code == -signal.SIGKILL
-        else:  # the run ends after the update in progress, with a checkpoint
-            assert code == 128 + sig
+        else:  # the run ends after the update in progress, with a checkpoint: a clean stop
+            assert code == 0
             assert (tmp_path / "run" / "checkpoint.pt").exists()
     finally:
         if trainer.poll() is None:
