@@ -45,3 +45,25 @@ def test_bench_model_prints_its_figures_in_words(tmp_path, capsys):
     out = capsys.readouterr().out
     assert out.startswith("model: one PPO update of 512 rows (4 epochs, minibatches of 128, 2x32 MLPs")
     assert "GFLOP/s" in out and "act on 8 rows" in out
+
+
+THREAD_FLAGS = [([], None, "cores idle"), (["--threads", "auto"], None, "cores idle"),
+                (["--threads", "1"], 1, "run.torch_threads")]  # fmt: skip
+
+
+@pytest.mark.parametrize(("flag", "threads", "reason"), THREAD_FLAGS)
+def test_bench_model_picks_its_threads_as_the_trainer_does(tmp_path, capsys, flag, threads, reason):
+    path = tmp_path / "tiny.yaml"
+    path.write_text(json.dumps(tiny_config().to_dict()), encoding="utf-8")
+    assert bench.main(["model", "--config", str(path), "--repeats", "1", "--json", *flag]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert reason in result["threads_picked_by"] and result["threads"] >= 1
+    if threads is not None:
+        assert result["threads"] == threads
+
+
+def test_bench_refuses_a_thread_count_that_is_neither_auto_nor_positive(capsys):
+    for bad in ("0", "two"):
+        with pytest.raises(SystemExit):
+            bench.main(["model", "--threads", bad])
+        assert f"--threads: auto or an integer >= 1, got {bad}" in capsys.readouterr().err

@@ -20,6 +20,7 @@ from .config import TrainConfig
 from .model import ActorCritic
 from .ppo import Batch, ppo_update
 from .reporting import PROGRESS_NAME, read_progress
+from .threads import choose_threads
 from .train import make_state, train
 
 
@@ -91,11 +92,20 @@ def measure_model(config: TrainConfig, repeats: int = 3, act_rows: int | None = 
     `ActorCritic.act` on one session's rows (``act_rows``, default N x W), on the
     process's threads and on one. Each figure is the median of its timed calls (``repeats``
     updates, 20 x as many products, 100 x as many acts, after one untimed call); the
-    update's fastest call is kept too.
+    update's fastest call is kept too. The threads are the trainer's: ``run.torch_threads``,
+    or with 0 one per idle core (`threads.choose_threads`); torch's count is restored after.
     """
-    config = copy.deepcopy(config)
-    if config.run.torch_threads:
-        torch.set_num_threads(config.run.torch_threads)
+    previous = torch.get_num_threads()
+    pick = choose_threads(config.run.torch_threads)
+    torch.set_num_threads(pick.threads)
+    try:
+        result = _measure_model(copy.deepcopy(config), repeats, act_rows)
+    finally:
+        torch.set_num_threads(previous)
+    return {**result, "threads_picked_by": pick.reason}
+
+
+def _measure_model(config: TrainConfig, repeats: int, act_rows: int | None) -> dict:
     inputs = observation_size(WorldConfig.from_dict(config.env.world)) * config.model.frame_stack
     state = make_state(config, inputs, ACTION_COUNT)
     hidden, batch_rows = config.model.hidden_units, config.ppo.batch_size
@@ -176,7 +186,8 @@ def report_model(result: dict) -> str:
     return (
         f"model: one PPO update of {result['buffer_size']} rows ({result['epochs']} epochs, minibatches of "
         f"{result['batch_size']}, {result['layers']}x{result['hidden_units']} MLPs, "
-        f"{result['threads']} threads): {result['update_seconds']:.2f} s (fastest "
+        f"{result['threads']} threads: {result['threads_picked_by']}): "
+        f"{result['update_seconds']:.2f} s (fastest "
         f"{result['update_seconds_fastest']:.2f}), "
         f"{result['update_agent_steps_per_s']:,.0f} agent-steps/s of learning\n"
         f"  matrix products: {result['update_gflop']:.0f} GFLOP in the update, "

@@ -17,9 +17,27 @@ from ..config import load_config
 from .extra import needs_trainer_extra
 
 
+def thread_count(text: str) -> int:
+    """--threads: ``auto`` (0: picked from the idle cores, as the trainer does) or a count >= 1."""
+    if text == "auto":
+        return 0
+    try:
+        return positive_int(text)
+    except (ValueError, argparse.ArgumentTypeError):
+        raise argparse.ArgumentTypeError(f"auto or an integer >= 1, got {text}") from None
+
+
 def add_config(p: argparse.ArgumentParser) -> None:
-    """--config: the run whose shapes are timed (both subcommands)."""
+    """--config: the run whose shapes are timed; --threads: torch's threads (both subcommands)."""
     p.add_argument("--config", default=None, help="trainer YAML config (default: the paper's)")
+    p.add_argument(
+        "--threads",
+        type=thread_count,
+        default=None,
+        metavar="auto|N",
+        help="torch threads: auto = one per core idle at the start, as swarmnav-train picks them "
+        "(default: the config's run.torch_threads, which is auto when 0); the report names the count",
+    )
 
 
 def parser() -> argparse.ArgumentParser:
@@ -50,6 +68,8 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as error:  # ConfigError: the message names --config
         print(f"swarmnav-train-bench: {error}", file=sys.stderr)
         return 2
+    if args.threads is not None:
+        config.run.torch_threads = args.threads
     if args.command == "train":
         result = bench.measure_training(config, args.env, args.updates)
         text = bench.report(result)
