@@ -77,6 +77,11 @@ def test_the_command_renders_the_committed_checkpoint(tmp_path):
     [
         (["--render", "x.mp4"], "must end in .gif or .png"),
         (["--render", "x.gif", "--render-world", "1"], "[0, 1)"),
+        (["--render", "x.gif", "--trials", "2000"],  # the default value, given: still refused
+         "--render draws one episode of --render-steps steps instead of the test protocol, so it takes "
+         "no --trials: drop them, or --render"),
+        (["--render", "x.gif", "--tri", "5", "--out", "x.d", "--agents", "4,8"],
+         "takes no --trials, --out, --agents with several counts: drop them"),
     ],
 )
 def test_the_command_refuses_bad_render_options(tmp_path, capsys, extra, message):
@@ -84,3 +89,4 @@ def test_the_command_refuses_bad_render_options(tmp_path, capsys, extra, message
     args = [str(tmp_path / a) if a.startswith("x.") else a for a in args]
     assert eval_cli.main(args) == 2
     assert message in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())  # nothing written

@@ -66,6 +66,29 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+#: Flags of the test protocol that ``--render`` (one episode of ``--render-steps``) does not use.
+PROTOCOL_ONLY = ("trials", "max_steps", "out", "json")
+
+
+def parse(argv: list[str] | None) -> tuple[argparse.Namespace, list[str]]:
+    """The arguments, and the `PROTOCOL_ONLY` flags given on the command line (as flags).
+
+    Those start as None, which argparse keeps where a flag is absent; they then get their
+    defaults, so a flag given with its default value still counts as given.
+    """
+    p = parser()
+    args = p.parse_args(argv, namespace=argparse.Namespace(**dict.fromkeys(PROTOCOL_ONLY)))
+    given = []
+    for dest in PROTOCOL_ONLY:
+        if getattr(args, dest) is None:
+            setattr(args, dest, p.get_default(dest))
+        else:
+            given.append("--" + dest.replace("_", "-"))
+    if args.agents is not None and len(args.agents) > 1:
+        given.append("--agents with several counts")
+    return args, given
+
+
 def load_policy(args: argparse.Namespace) -> LoadedPolicy:
     if args.checkpoint:
         policy = checkpoint_policy(args.checkpoint, temperature=args.temperature, seed=args.seed)
@@ -143,7 +166,14 @@ def render_episode(args: argparse.Namespace, policy: LoadedPolicy, scenario) -> 
 
 @needs_trainer_extra("swarmnav-eval")
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    args, protocol_flags = parse(argv)
+    if args.render and protocol_flags:
+        print(
+            f"swarmnav-eval: --render draws one episode of --render-steps steps instead of the test "
+            f"protocol, so it takes no {', '.join(protocol_flags)}: drop them, or --render",
+            file=sys.stderr,
+        )
+        return 2
     try:
         scenario = resolve_scenario(args.scenario)
     except (ValueError, OSError) as error:
