@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from .config import field_docs, section_types
+from .markdown_blocks import replace_block
 
 BEGIN = "<!-- config-reference:begin -->"
 END = "<!-- config-reference:end -->"
@@ -44,10 +45,7 @@ def with_reference(document: str) -> str:
     Raises:
         ValueError: the markers are missing or out of order.
     """
-    start, end = document.find(BEGIN), document.find(END)
-    if start < 0 or end < start:
-        raise ValueError(f"expected {BEGIN} ... {END} in the document")
-    return f"{document[: start + len(BEGIN)]}\n\n{markdown_reference()}\n{document[end:]}"
+    return replace_block(document, BEGIN, END, markdown_reference())
 
 
 class PrintReference(argparse.Action):

@@ -80,10 +80,13 @@ def _cell(value: float | None, digits: int = 3) -> str:
 
 
 def markdown(scenario: str, measured: dict[str, dict[int, dict]]) -> str:
-    """One table: per N, the paper's rows then ours."""
+    """One table under the scenario's name: per N, the paper's rows then ours."""
+    return f"**{scenario}**\n\n{markdown_table(scenario, measured)}"
+
+
+def markdown_table(scenario: str, measured: dict[str, dict[int, dict]]) -> str:
+    """The table alone: per N, the paper's rows then ``measured``'s, in its order."""
     lines = [
-        f"**{scenario}**",
-        "",
         "| N | method | success | EDP mean / std | collision | timeout | trials |",
         "|---:|---|---:|---:|---:|---:|---:|",
     ]
