@@ -106,7 +106,9 @@ class RunConfig:
     total_steps: int = setting(5_000_000, "agent-steps to train for")
     seed: int = setting(0, "seeds the weights, the action sampling and every session's worlds")
     checkpoint_every: int = setting(50, "updates between checkpoints; one is also written at the end")
-    torch_threads: int = setting(0, "torch's intra-op threads; 0 = torch's default")
+    torch_threads: int = setting(
+        0, "torch's intra-op threads; 0 = one per core idle when the run starts (at most torch's default)"
+    )
     max_minutes: float = setting(0.0, "stop after this wall time, with a checkpoint written (0 = no limit)")
 
 
