@@ -48,7 +48,7 @@ def test_bench_model_prints_its_figures_in_words(tmp_path, capsys):
 
 
 THREAD_FLAGS = [([], None, "cores idle"), (["--threads", "auto"], None, "cores idle"),
-                (["--threads", "1"], 1, "run.torch_threads")]  # fmt: skip
+                (["--threads", "1"], 1, "set by --threads")]  # fmt: skip
 
 
 @pytest.mark.parametrize(("flag", "threads", "reason"), THREAD_FLAGS)

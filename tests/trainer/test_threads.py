@@ -7,6 +7,7 @@ import sys
 import pytest
 from swarmnav_trainer.threads import (
     CoreTimes,
+    ThreadPick,
     busy_shares,
     choose_threads,
     pick_threads,
@@ -60,7 +61,7 @@ def test_sampling_a_real_file_and_an_unreadable_one(tmp_path):
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc/stat")
 def test_a_configured_count_is_kept_and_0_is_picked_from_this_machine():
-    assert choose_threads(3).threads == 3
+    assert choose_threads(3) == ThreadPick(3, "set by run.torch_threads")
     picked = choose_threads(0)
     assert 1 <= picked.threads <= torch_default_threads()
     assert "cores idle" in picked.reason

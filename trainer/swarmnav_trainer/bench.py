@@ -83,7 +83,12 @@ def report(result: dict) -> str:
     )
 
 
-def measure_model(config: TrainConfig, repeats: int = 3, act_rows: int | None = None) -> dict:
+def measure_model(
+    config: TrainConfig,
+    repeats: int = 3,
+    act_rows: int | None = None,
+    threads_source: str = "run.torch_threads",
+) -> dict:
     """Time the learner's pieces on random data of the config's shapes, in this process.
 
     ``matmul``: fp32 products of a minibatch of hidden activations by a hidden layer's
@@ -96,7 +101,7 @@ def measure_model(config: TrainConfig, repeats: int = 3, act_rows: int | None = 
     or with 0 one per idle core (`threads.choose_threads`); torch's count is restored after.
     """
     previous = torch.get_num_threads()
-    pick = choose_threads(config.run.torch_threads)
+    pick = choose_threads(config.run.torch_threads, threads_source)
     torch.set_num_threads(pick.threads)
     try:
         result = _measure_model(copy.deepcopy(config), repeats, act_rows)

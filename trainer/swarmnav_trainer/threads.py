@@ -108,8 +108,9 @@ def torch_default_threads() -> int:
     return torch.get_num_threads()
 
 
-def choose_threads(configured: int) -> ThreadPick:
-    """``run.torch_threads`` (or ``--threads``) resolved: N as given, 0 picked by `sample_and_pick`."""
+def choose_threads(configured: int, source: str = "run.torch_threads") -> ThreadPick:
+    """``run.torch_threads`` (or the flag named by ``source``) resolved: N as given, 0 picked
+    by `sample_and_pick`."""
     if configured:
-        return ThreadPick(configured, "run.torch_threads")
+        return ThreadPick(configured, f"set by {source}")
     return sample_and_pick(torch_default_threads())

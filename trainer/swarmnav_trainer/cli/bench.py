@@ -74,7 +74,8 @@ def main(argv: list[str] | None = None) -> int:
         result = bench.measure_training(config, args.env, args.updates)
         text = bench.report(result)
     else:
-        result = bench.measure_model(config, args.repeats)
+        source = "run.torch_threads" if args.threads is None else "--threads"
+        result = bench.measure_model(config, args.repeats, threads_source=source)
         text = bench.report_model(result)
     print(strict_json.dumps(result) if args.json else text)
     return 0
