@@ -1,0 +1,265 @@
+"""Where the docs' commands run: a sandbox that looks like the repository root, and the one
+place a documented command is changed for the test.
+
+The sandbox is a fresh folder with a symlink to each top-level entry of the repository
+(`configs/`, `checkpoints/`, `.venv/`, `tests/`, ...), so the commands' relative paths
+resolve as in a checkout, except the paths the commands write: `runs/`, `docs/` (the
+tables and figures commands write `docs/tables-*.json` and `docs/figures/*.gif`; here a
+fresh folder with an empty `figures/`), `certs/`, `token`, and `clients/node/node_modules`
+(`npm ci` installs its own there). Commands run with `bash -euo pipefail`, `.venv/bin`
+first on PATH, one thread per torch process (the test machine is small and shared), and
+unbuffered Python output (the test reads the commands' progress as it comes).
+
+`adapt` is the only change to a command's text (`SET_OPTIONS`, `SHRINK_OPTIONS`, and the
+documented fixed port 50051 pointed at the server the test runs).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import signal
+import subprocess
+import time
+import urllib.request
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from doc_blocks import REPO, strip_comment
+
+# Paths the documented commands write: fresh in the sandbox, never links into the checkout.
+WRITTEN = {"runs", "docs", "certs", "token", ".git"}
+
+DOCUMENTED_ADDRESS = re.compile(r"\b(?:127\.0\.0\.1|SIM|host-[ab]):50051\b")
+
+# Training: the documented config and flags, with rollouts and a network small enough that
+# the first update comes within seconds (the check: the run reaches its first update line).
+TINY_TRAINING = {
+    "--ppo.buffer_size": "256",
+    "--ppo.batch_size": "128",
+    "--ppo.epochs": "1",
+    "--model.hidden_units": "16",
+    "--model.layers": "1",
+}
+
+# Options set on every documented command of a program (replaced, or added when missing).
+SET_OPTIONS: dict[str, dict[str, str]] = {
+    "swarmnav-server": {"--port": "0"},  # a free port for the fixed one
+    "tensorboard": {"--port": "0"},
+    "swarmnav-train": TINY_TRAINING,
+    "swarmnav-eval": {"--trials": "1", "--max-steps": "50"},  # the protocol, a few steps of it
+    "swarmnav-tables": {"--trials": "1", "--max-steps": "50"},
+    "swarmnav-bench sim": {"--seconds": "0.2"},  # timings: the figures are not checked
+    "swarmnav-bench grpc": {"--seconds": "0.2"},
+    "swarmnav-bench load": {"--seconds": "0.5", "--baseline-seconds": "0.5", "--clients": "2"},
+}
+# Options shrunk where a documented command has them.
+SHRINK_OPTIONS: dict[str, dict[str, str]] = {
+    "swarmnav-server": {"--viewer-port": "0"},
+    "swarmnav-eval": {"--render-steps": "8"},
+}
+
+
+def program(command: str) -> str:
+    """The command's program (a path's last part), with its subcommand if it has one."""
+    words = shlex.split(strip_comment(command))
+    words = [w for w in words if not re.fullmatch(r"[A-Z_]+=.*", w)]  # VAR=value prefixes
+    name = Path(words[0]).name if words else ""
+    if len(words) > 1 and re.fullmatch(r"[a-z]+", words[1]) and name.startswith("swarmnav-"):
+        return f"{name} {words[1]}"
+    return name
+
+
+def _options(command: str) -> tuple[dict[str, str], dict[str, str]]:
+    name = program(command)
+    found_set: dict[str, str] = {}
+    found_shrink: dict[str, str] = {}
+    for key in (name.split(" ")[0], name):
+        found_set.update(SET_OPTIONS.get(key, {}) if key else {})
+        found_shrink.update(SHRINK_OPTIONS.get(key, {}) if key else {})
+    return found_set, found_shrink
+
+
+def adapt(command: str, port: int) -> str:
+    """The documented command as the test runs it: sizes and ports from the tables above,
+    the documented address 50051 (also as `SIM:` or `host-a:`) pointed at ``port``."""
+    command = DOCUMENTED_ADDRESS.sub(f"127.0.0.1:{port}", command)
+    set_options, shrink_options = _options(command)
+    if not set_options and not shrink_options:
+        return command
+    command = strip_comment(command)
+    for option, value in {**shrink_options, **set_options}.items():
+        pattern = re.compile(rf"(?<=\s){re.escape(option)}(?:\s+|=)\S+")
+        if pattern.search(command):
+            command = pattern.sub(f"{option} {value}", command)
+        elif option in set_options:
+            command += f" {option} {value}"
+    return command
+
+
+@dataclass
+class LongRunning:
+    """A program that runs until stopped: ready once its output matches ``ready`` (group 1,
+    where there is one, is the address it serves); stopped with SIGINT, it exits with one
+    of ``exit_codes``."""
+
+    ready: str
+    exit_codes: tuple[int, ...] = (0,)
+    service: bool = True  # stays up for the page's next blocks (else stopped when ready)
+
+
+LONG_RUNNING = {
+    "swarmnav-server": LongRunning(r"swarmnav-server listening on (\S+)"),
+    "tensorboard": LongRunning(r"TensorBoard \S+ at (http://\S+)"),
+    # Its first update line (the progress bar's statistics). A SIGINT'd run ends cleanly
+    # after the update in progress; it exits 130 today, 0 once the trainer change to a
+    # clean exit lands: accept either until then.
+    "swarmnav-train": LongRunning(r"succ=", exit_codes=(0, 130), service=False),
+}
+URL = re.compile(r"http://(?:localhost|127\.0\.0\.1):\d+/\S*")
+READY_TIMEOUT_S = 180.0  # a fresh checkout compiles the simulator's kernels first
+COMMAND_TIMEOUT_S = 180.0
+STOP_TIMEOUT_S = 60.0
+
+
+@dataclass
+class Started:
+    command: str
+    process: subprocess.Popen[bytes]
+    log: Path
+    exit_codes: tuple[int, ...]
+
+    def output(self) -> str:
+        return self.log.read_text(encoding="utf-8", errors="replace")
+
+
+@dataclass
+class Sandbox:
+    """A page's sandbox: its commands run in order; its servers stay up until `close`."""
+
+    root: Path
+    default_port: int  # the shared test server's, until the page starts its own
+    port: int = 0
+    services: list[Started] = field(default_factory=list)
+    outputs: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.port = self.default_port
+        for entry in REPO.iterdir():
+            if entry.name not in WRITTEN and entry.name != "clients":
+                (self.root / entry.name).symlink_to(entry)
+        (self.root / "docs" / "figures").mkdir(parents=True)
+        for entry in (REPO / "clients").iterdir():
+            if entry.name != "node":
+                (self.root / "clients").mkdir(exist_ok=True)
+                (self.root / "clients" / entry.name).symlink_to(entry)
+        (self.root / "clients" / "node").mkdir(parents=True)
+        for entry in (REPO / "clients" / "node").iterdir():
+            if entry.name != "node_modules":
+                (self.root / "clients" / "node" / entry.name).symlink_to(entry)
+
+    @property
+    def env(self) -> dict[str, str]:
+        env = dict(os.environ)
+        env["PATH"] = f"{self.root / '.venv' / 'bin'}{os.pathsep}{env.get('PATH', '')}"
+        env.update(OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1")
+        for name in ("SWARMNAV_TOKEN", "SWARMNAV_TOKEN_FILE", "VIRTUAL_ENV"):
+            env.pop(name, None)
+        return env
+
+    def adapt(self, command: str) -> str:
+        return adapt(command, self.port)
+
+    def shell(self, command: str) -> str:
+        """Run one documented command to its end; its output. Long-running ones: `start`."""
+        if program(command) in LONG_RUNNING:
+            return self.start(command)
+        adapted = self.adapt(command)
+        result = subprocess.run(
+            ["bash", "-euo", "pipefail", "-c", adapted],
+            cwd=self.root,
+            env=self.env,
+            capture_output=True,
+            text=True,
+            timeout=COMMAND_TIMEOUT_S,
+        )
+        output = result.stdout + result.stderr
+        assert result.returncode == 0, f"{adapted!r} exited {result.returncode}:\n{output[-4000:]}"
+        self.outputs.append(output)
+        return output
+
+    def run(self, argv: list[str]) -> str:
+        """Run a program of the test's own (a snippet's interpreter); its stdout."""
+        result = subprocess.run(
+            argv, cwd=self.root, env=self.env, capture_output=True, text=True, timeout=COMMAND_TIMEOUT_S
+        )
+        assert result.returncode == 0, f"{argv} exited {result.returncode}:\n{result.stderr[-4000:]}"
+        return result.stdout
+
+    def start(self, command: str) -> str:
+        """Start a long-running command and wait until it shows it works: its ready line, and
+        every local URL it prints answering 200. A server's port becomes the page's 50051."""
+        kind = LONG_RUNNING[program(command)]
+        adapted = self.adapt(command)
+        log = self.root / f".log-{len(self.outputs)}-{time.monotonic_ns()}"
+        with log.open("wb") as sink:
+            process = subprocess.Popen(
+                ["bash", "-euo", "pipefail", "-c", f"exec {adapted}"],
+                cwd=self.root,
+                env=self.env,
+                stdout=sink,
+                stderr=subprocess.STDOUT,
+            )
+        started = Started(adapted, process, log, kind.exit_codes)
+        self.services.append(started)
+        ready = self._wait_ready(started, kind.ready)
+        if ready.groups() and ready.group(1) and not ready.group(1).startswith("http"):
+            self.port = int(ready.group(1).rsplit(":", 1)[1])
+        for url in URL.findall(started.output()):
+            with urllib.request.urlopen(url, timeout=30) as response:
+                assert response.status == 200, f"{adapted!r}: {url} answered {response.status}"
+        if not kind.service:
+            self.services.remove(started)
+            self._stop(started)
+        self.outputs.append(started.output())
+        return started.output()
+
+    def _wait_ready(self, started: Started, ready: str) -> re.Match[str]:
+        deadline = time.monotonic() + READY_TIMEOUT_S
+        while time.monotonic() < deadline:
+            match = re.search(ready, started.output())
+            if match:
+                # a server prints its viewer's URL on the line after the address
+                if "--viewer-port" in started.command and "viewer on" not in started.output():
+                    time.sleep(0.1)
+                    continue
+                return match
+            code = started.process.poll()
+            assert code is None, f"{started.command!r} exited {code} before {ready!r}:\n{started.output()}"
+            time.sleep(0.1)
+        started.process.kill()
+        raise AssertionError(f"{started.command!r}: no {ready!r} in {READY_TIMEOUT_S} s:\n{started.output()}")
+
+    def _stop(self, started: Started) -> None:
+        started.process.send_signal(signal.SIGINT)
+        try:
+            code = started.process.wait(timeout=STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            started.process.kill()
+            started.process.wait()
+            raise AssertionError(f"{started.command!r}: still running {STOP_TIMEOUT_S} s after SIGINT") from None
+        assert code in started.exit_codes, (
+            f"{started.command!r}: exited {code} after SIGINT, not {started.exit_codes}:\n{started.output()[-4000:]}"
+        )
+
+    def close(self) -> None:
+        """Stop the page's servers (newest first); each must exit cleanly."""
+        errors = []
+        while self.services:
+            started = self.services.pop()
+            try:
+                self._stop(started)
+            except AssertionError as error:
+                errors.append(str(error))
+        assert not errors, "\n".join(errors)

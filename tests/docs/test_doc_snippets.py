@@ -1,0 +1,244 @@
+"""Every fenced block of README.md and docs/*.md is run, checked, or listed here with the
+reason it cannot run on the test machine; a new block fails `test_every_block_is_classified`
+until it is added to `CATALOGUE`.
+
+A page's runnable blocks run in the page's order in one sandbox (`doc_sandbox`), against
+the test session's server, or the server a block of the page starts (a later block's
+`127.0.0.1:50051` or `SIM:50051` is that server). What the test changes in a command
+(ports, sizes) is all in `doc_sandbox.adapt`.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+import yaml
+from doc_blocks import PAGES, REPO, Block, all_blocks, commands, page_blocks, strip_comment, transcript
+from doc_sandbox import Sandbox, adapt, program
+
+
+@dataclass(frozen=True)
+class Shell:
+    """Shell commands, run in order; long-running ones bounded (`doc_sandbox.LONG_RUNNING`).
+
+    ``prepare``: commands the test runs first, for state an earlier page leaves (with why);
+    ``expect``: regular expressions the block's output must match (what its comments promise).
+    """
+
+    prepare: tuple[str, ...] = ()
+    why_prepare: str = ""
+    expect: tuple[str, ...] = ()
+
+    def check(self, block: Block, sandbox: Sandbox) -> None:
+        before = len(sandbox.outputs)
+        for command in (*self.prepare, *commands(block.text)):
+            sandbox.shell(command)
+        output = "\n".join(sandbox.outputs[before:])
+        for pattern in self.expect:
+            assert re.search(pattern, output), f"no {pattern!r} in the output:\n{output[-4000:]}"
+
+
+@dataclass(frozen=True)
+class Python:
+    """A Python snippet, saved in the sandbox and run there (the address: the page's server)."""
+
+    def check(self, block: Block, sandbox: Sandbox) -> None:
+        (sandbox.root / "snippet.py").write_text(sandbox.adapt(block.text), encoding="utf-8")
+        sandbox.run([sys.executable, "snippet.py"])
+
+
+@dataclass(frozen=True)
+class Node:
+    """A Node.js snippet, saved as the file its first line names, run with node; ``stdout``:
+    a regular expression its whole output must match."""
+
+    file: str
+    stdout: str
+
+    def check(self, block: Block, sandbox: Sandbox) -> None:
+        (sandbox.root / self.file).write_text(sandbox.adapt(block.text), encoding="utf-8")
+        output = sandbox.run(["node", self.file])
+        assert re.fullmatch(self.stdout, output), output
+
+
+def _shape(line: str) -> str:
+    """A printed line without its figures: what a transcript and a fresh run share."""
+    return " ".join(re.sub(r"\d[\d,.]*", "#", line).split())
+
+
+@dataclass(frozen=True)
+class Console:
+    """`$ command` lines, each with the output it printed once: run with small sizes, each
+    must print the same lines but for the figures. ``skip``: program → why it is not run."""
+
+    skip: tuple[tuple[str, str], ...] = ()
+
+    def check(self, block: Block, sandbox: Sandbox) -> None:
+        skipped = dict(self.skip)
+        for command, printed in transcript(block.text):
+            if program(command).split(" ")[0] in skipped:
+                continue
+            output = sandbox.shell(command)
+            fresh = [_shape(line) for line in output.splitlines() if line.strip()]
+            assert fresh == [_shape(line) for line in printed], (
+                f"$ {command} printed another layout:\n{output}\ndocumented:\n" + "\n".join(printed)
+            )
+
+
+@dataclass(frozen=True)
+class ShippedYaml:
+    """A YAML excerpt whose first line (`# PATH`) names the shipped file it must equal."""
+
+    def check(self, block: Block, sandbox: Sandbox) -> None:
+        path = REPO / block.text.split("\n", 1)[0].lstrip("# ").strip()
+        shipped = yaml.safe_load(path.read_text(encoding="utf-8"))
+        assert yaml.safe_load(block.text) == shipped, f"the excerpt differs from {path.relative_to(REPO)}"
+
+
+@dataclass(frozen=True)
+class NotRun:
+    """Not run on the test machine, for ``reason``."""
+
+    reason: str
+
+    def check(self, block: Block, sandbox: Sandbox) -> None:
+        pass
+
+
+Check = Shell | Python | Node | Console | ShippedYaml | NotRun
+
+NO_DOCKER = "Docker: no Docker engine on the test machine (tests/deploy checks the files)"
+DIAGRAM = "a diagram, no code"
+TRAIN_BENCH = (
+    "times the paper's model (collection and 4 x 256 updates of 16,384 rows): tens of seconds "
+    "here, and no flag makes it smaller but --config, which would time another model"
+)
+
+CATALOGUE: dict[tuple[str, str], Check] = {
+    ("README.md", "make train      # builds .venv, then trains the paper's hybrid policy on a local server"): NotRun(
+        "`make test` is the whole suite, this test in it; `make train` is the `swarmnav-train` "
+        "command of README's Training block (test_make_train_is_the_readmes_command), run there"
+    ),
+    ("README.md", "python3 -m venv .venv && . .venv/bin/activate"): NotRun(
+        "installs from PyPI and download.pytorch.org (minutes, the network); "
+        "`make install` built the venv these tests run in"
+    ),
+    ("README.md", "trainer/        ┌──────────────────────────────────────────────────────────┐"): NotRun(DIAGRAM),
+    ("README.md", "import numpy as np"): Python(),
+    ("README.md", "// example.js in the repository root, after `npm ci` in clients/node; run: node example.js"): Node(
+        "example.js", r"\d+ observation values\n"
+    ),
+    ("README.md", ".venv/bin/swarmnav-train --config configs/basic.yaml --run-dir runs/basic     # = make train"): Shell(),
+    ("README.md", "docker compose up --build                   # sim (viewer: http://localhost:8080) + trainer + TensorBoard (:6006)"): NotRun(NO_DOCKER),
+    ("docs/architecture.md", "swarmnav_trainer                 |  swarmnav_server.cli        the commands; neither imports the other"): NotRun(DIAGRAM),
+    ("docs/benchmarks.md", "$ swarmnav-bench sim --scenario basic --agents 80 --worlds 1"): Console(
+        skip=(("swarmnav-train-bench", TRAIN_BENCH),)
+    ),
+    ("docs/benchmarks.md", "$ swarmnav-train-bench model --config configs/basic.yaml"): NotRun(TRAIN_BENCH),
+    ("docs/deployment.md", "docker build --target server  -t swarmnav-server:0.1.0  .   # the simulator; no torch in it"): NotRun(NO_DOCKER),
+    ("docs/deployment.md", ".venv/bin/swarmnav-server --host 0.0.0.0 --port 50051"): Shell(),
+    ("docs/deployment.md", ".venv/bin/swarmnav-health SIM:50051                       # prints SERVING, exits 0"): Shell(
+        expect=(r"(?m)^SERVING$",)
+    ),
+    ("docs/deployment.md", "cd clients/node && npm ci && node examples/navigate.js --address SIM:50051 --steps 500"): Shell(),
+    ("docs/deployment.md", "python3 -c 'import secrets; print(secrets.token_urlsafe(32))' > token && chmod 600 token"): Shell(),
+    ("docs/deployment.md", "from swarmnav import Client"): Python(),
+    ("docs/mlagents.md", "python3.11 -m venv .venv-mlagents && .venv-mlagents/bin/pip install -r tests/mlagents/requirements.txt"): NotRun(
+        "installs mlagents-envs from PyPI (minutes, the network); tests/mlagents/conftest.py builds "
+        "the same venv from the same requirements file"
+    ),
+    ("docs/mlagents.md", "import numpy as np"): NotRun(
+        "needs mlagents_envs, in a venv of its own (protobuf 3.20); tests/mlagents drives "
+        "swarmnav-mlagents-env through the same UnityEnvironment calls"
+    ),
+    ("docs/protocol.md", ".venv/bin/swarmnav-server --host 127.0.0.1 --port 50051     # --port 0 picks a free port"): Shell(),
+    ("docs/results.md", ".venv/bin/swarmnav-eval --checkpoint checkpoints/basic-hybrid-4fc.pt --scenario basic \\"): Shell(),
+    ("docs/results.md", "swarmnav-tables --checkpoint hybrid=checkpoints/basic-hybrid-4fc.pt --navigate --trials 20000 \\"): Shell(),
+    ("docs/training.md", ".venv/bin/swarmnav-train --config configs/basic.yaml                 # local server, runs/basic-TIME/"): Shell(
+        prepare=(".venv/bin/swarmnav-train --config configs/basic.yaml --run-dir runs/basic",),
+        why_prepare="`--run-dir runs/basic --resume` continues README's run (`make train`)",
+    ),
+    ("docs/training.md", "# configs/pure_rl.yaml"): ShippedYaml(),
+    ("docs/viewer.md", ".venv/bin/swarmnav-server --viewer-port 8080    # then open http://127.0.0.1:8080/"): Shell(),
+    ("docs/viewer.md", ".venv/bin/swarmnav-eval --checkpoint checkpoints/basic-hybrid-4fc.pt --scenario basic \\"): Shell(),
+}
+
+
+def _page_name(page: Path) -> str:
+    return str(page.relative_to(REPO))
+
+
+def test_every_block_is_classified() -> None:
+    unlisted = [block.where() for block in all_blocks() if block.key not in CATALOGUE]
+    assert not unlisted, "add these blocks to CATALOGUE (run, check or NotRun with why): " + "; ".join(unlisted)
+
+
+def test_the_catalogue_lists_no_block_that_is_gone() -> None:
+    keys = {block.key for block in all_blocks()}
+    assert not [key for key in CATALOGUE if key not in keys]
+
+
+def test_every_block_names_its_language() -> None:
+    """A bare fence is ambiguous: output and diagrams are ```text, commands ```bash or ```console."""
+    bare = [block.where() for block in all_blocks() if not block.language]
+    assert not bare, "tag these fences: " + "; ".join(bare)
+
+
+def test_keys_are_unique_within_a_page() -> None:
+    keys = [block.key for block in all_blocks()]
+    assert len(keys) == len(set(keys)), [key for key in keys if keys.count(key) > 1]
+
+
+def test_make_train_is_the_readmes_command() -> None:
+    makefile = (REPO / "Makefile").read_text(encoding="utf-8")
+    variables = dict(re.findall(r"^(\w+)\s*[:?]?=\s*(\S+)", makefile, re.MULTILINE))
+    recipe = re.search(r"^train:.*\n\t(.+)$", makefile, re.MULTILINE)
+    assert recipe
+    expanded = re.sub(r"\$\((\w+)\)", lambda m: variables[m.group(1)], recipe.group(1))
+    readme = [b for b in page_blocks(REPO / "README.md") if "# = make train" in b.text]
+    assert readme and strip_comment(commands(readme[0].text)[0]) == expanded
+
+
+def test_adapt_changes_only_ports_and_sizes() -> None:
+    assert adapt(".venv/bin/swarmnav-health SIM:50051   # prints SERVING", 4321) == (
+        ".venv/bin/swarmnav-health 127.0.0.1:4321   # prints SERVING"
+    )
+    assert adapt(".venv/bin/swarmnav-server --host 0.0.0.0 --port 50051", 1) == (
+        ".venv/bin/swarmnav-server --host 0.0.0.0 --port 0"
+    )
+    assert adapt("swarmnav-tables --trials 20000 --json x.json  # a comment", 1) == (
+        "swarmnav-tables --trials 1 --json x.json --max-steps 50"
+    )
+    assert adapt("swarmnav-bench load --clients 16 --seconds 30", 1) == (
+        "swarmnav-bench load --clients 2 --seconds 0.5 --baseline-seconds 0.5"
+    )
+    assert adapt("cd clients/node && npm ci", 1) == "cd clients/node && npm ci"
+
+
+def _runnable_pages() -> list[str]:
+    return [
+        _page_name(page)
+        for page in PAGES
+        if any(not isinstance(CATALOGUE.get(b.key), NotRun) for b in page_blocks(page))
+    ]
+
+
+@pytest.mark.parametrize("page", _runnable_pages())
+def test_page_blocks_run(page: str, server_address: str, tmp_path: Path) -> None:
+    sandbox = Sandbox(tmp_path, default_port=int(server_address.rsplit(":", 1)[1]))
+    checks: list[tuple[Block, Callable[[Block, Sandbox], None]]] = [
+        (block, CATALOGUE[block.key].check) for block in page_blocks(REPO / page) if block.key in CATALOGUE
+    ]
+    try:
+        for block, check in checks:
+            try:
+                check(block, sandbox)
+            except AssertionError as error:
+                raise AssertionError(f"{block.where()}: {error}") from None
+    finally:
+        sandbox.close()
