@@ -1,12 +1,9 @@
-"""The README and docs/: the README stays short, its index lists every docs page, every
-relative link (and #anchor) in them resolves, and its client snippets run as written."""
+"""The README and docs/: the README stays short, its index lists every docs page, and every
+relative link (and #anchor) in them resolves. Their code blocks run in tests/docs/."""
 
 from __future__ import annotations
 
 import re
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -15,7 +12,6 @@ REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
 DOCS = REPO / "docs"
 MAX_README_LINES = 300
-ADDRESS_IN_SNIPPETS = "127.0.0.1:50051"
 
 FENCE = re.compile(r"^```.*?^```", re.MULTILINE | re.DOTALL)
 HEADING = re.compile(r"^#{1,6} +(.+?) *#*$", re.MULTILINE)
@@ -91,35 +87,3 @@ def test_the_link_check_catches_a_broken_anchor(tmp_path: Path) -> None:
     page.write_text("# Title\n\n## A section\n\n[ok](#a-section) [bad](#no-such)\n", encoding="utf-8")
     assert anchors(page) == {"title", "a-section"}
     assert relative_links(page) == ["#a-section", "#no-such"]
-
-
-def _readme_block(section: str, language: str) -> str:
-    text = README.read_text(encoding="utf-8")
-    start = text.index(f"\n### {section}\n")
-    match = re.compile(rf"```{language}\n(.*?)```", re.DOTALL).search(text, start)
-    assert match, f"no {language} block under README's {section!r}"
-    return match.group(1)
-
-
-def test_readme_python_snippet_runs(server_address: str, tmp_path: Path) -> None:
-    script = tmp_path / "example.py"
-    code = _readme_block("Python, Gymnasium and PettingZoo", "python")
-    assert ADDRESS_IN_SNIPPETS in code
-    script.write_text(code.replace(ADDRESS_IN_SNIPPETS, server_address), encoding="utf-8")
-    result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stderr
-
-
-def test_readme_nodejs_snippet_runs(server_address: str, tmp_path: Path) -> None:
-    node = shutil.which("node")
-    assert node, "Node.js is not on PATH"
-    code = _readme_block("Node.js", "js")
-    assert ADDRESS_IN_SNIPPETS in code and "require('./clients/node')" in code
-    # The snippet lives in the repository root; saved elsewhere, it requires the client by path.
-    code = code.replace(ADDRESS_IN_SNIPPETS, server_address)
-    code = code.replace("require('./clients/node')", f"require({str(REPO / 'clients' / 'node')!r})")
-    script = tmp_path / "example.js"
-    script.write_text(code, encoding="utf-8")
-    result = subprocess.run([node, str(script)], capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stderr
-    assert re.fullmatch(r"\d+ observation values\n", result.stdout), result.stdout

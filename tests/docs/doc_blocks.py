@@ -10,6 +10,7 @@ REPO = Path(__file__).resolve().parents[2]
 PAGES = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
 
 BLOCK = re.compile(r"^```([^\n`]*)\n(.*?)^```[ \t]*$", re.MULTILINE | re.DOTALL)
+KEY_CHARS = 60
 COMMENT = re.compile(r"(?:^|\s+)#\s.*$")
 
 
@@ -24,8 +25,10 @@ class Block:
 
     @property
     def key(self) -> tuple[str, str]:
-        """(page, first line): how the catalogue names the block, stable while lines move."""
-        return self.page, self.text.split("\n", 1)[0].strip()
+        """(page, its first line's start): how the catalogue names the block, stable while
+        lines move (the first line less its comment, spaces collapsed, at most KEY_CHARS)."""
+        first = self.text.split("\n", 1)[0]
+        return self.page, " ".join((strip_comment(first) or first).split())[:KEY_CHARS]
 
     def where(self) -> str:
         return f"{self.page}:{self.line} ({self.key[1]!r})"

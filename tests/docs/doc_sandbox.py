@@ -248,9 +248,12 @@ class Sandbox:
         except subprocess.TimeoutExpired:
             started.process.kill()
             started.process.wait()
-            raise AssertionError(f"{started.command!r}: still running {STOP_TIMEOUT_S} s after SIGINT") from None
-        assert code in started.exit_codes, (
-            f"{started.command!r}: exited {code} after SIGINT, not {started.exit_codes}:\n{started.output()[-4000:]}"
+            raise AssertionError(
+                f"{started.command!r}: still running {STOP_TIMEOUT_S} s after SIGINT"
+            ) from None
+        expected = started.exit_codes
+        assert code in expected, (
+            f"{started.command!r}: exited {code} after SIGINT, not {expected}:\n" + (started.output()[-4000:])
         )
 
     def close(self) -> None:

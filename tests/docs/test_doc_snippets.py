@@ -120,7 +120,7 @@ TRAIN_BENCH = (
 )
 
 CATALOGUE: dict[tuple[str, str], Check] = {
-    ("README.md", "make train      # builds .venv, then trains the paper's hybrid policy on a local server"): NotRun(
+    ("README.md", "make train"): NotRun(
         "`make test` is the whole suite, this test in it; `make train` is the `swarmnav-train` "
         "command of README's Training block (test_make_train_is_the_readmes_command), run there"
     ),
@@ -128,27 +128,25 @@ CATALOGUE: dict[tuple[str, str], Check] = {
         "installs from PyPI and download.pytorch.org (minutes, the network); "
         "`make install` built the venv these tests run in"
     ),
-    ("README.md", "trainer/        ┌──────────────────────────────────────────────────────────┐"): NotRun(DIAGRAM),
+    ("README.md", "trainer/ ┌──────────────────────────────────────────────────"): NotRun(DIAGRAM),
     ("README.md", "import numpy as np"): Python(),
-    ("README.md", "// example.js in the repository root, after `npm ci` in clients/node; run: node example.js"): Node(
+    ("README.md", "// example.js in the repository root, after `npm ci` in clie"): Node(
         "example.js", r"\d+ observation values\n"
     ),
-    ("README.md", ".venv/bin/swarmnav-train --config configs/basic.yaml --run-dir runs/basic     # = make train"): Shell(),
-    ("README.md", "docker compose up --build                   # sim (viewer: http://localhost:8080) + trainer + TensorBoard (:6006)"): NotRun(NO_DOCKER),
-    ("docs/architecture.md", "swarmnav_trainer                 |  swarmnav_server.cli        the commands; neither imports the other"): NotRun(DIAGRAM),
+    ("README.md", ".venv/bin/swarmnav-train --config configs/basic.yaml --run-d"): Shell(),
+    ("README.md", "docker compose up --build"): NotRun(NO_DOCKER),
+    ("docs/architecture.md", "swarmnav_trainer | swarmnav_server.cli the commands; neither"): NotRun(DIAGRAM),
     ("docs/benchmarks.md", "$ swarmnav-bench sim --scenario basic --agents 80 --worlds 1"): Console(
         skip=(("swarmnav-train-bench", TRAIN_BENCH),)
     ),
     ("docs/benchmarks.md", "$ swarmnav-train-bench model --config configs/basic.yaml"): NotRun(TRAIN_BENCH),
-    ("docs/deployment.md", "docker build --target server  -t swarmnav-server:0.1.0  .   # the simulator; no torch in it"): NotRun(NO_DOCKER),
+    ("docs/deployment.md", "docker build --target server -t swarmnav-server:0.1.0 ."): NotRun(NO_DOCKER),
     ("docs/deployment.md", ".venv/bin/swarmnav-server --host 0.0.0.0 --port 50051"): Shell(),
-    ("docs/deployment.md", ".venv/bin/swarmnav-health SIM:50051                       # prints SERVING, exits 0"): Shell(
-        expect=(r"(?m)^SERVING$",)
-    ),
-    ("docs/deployment.md", "cd clients/node && npm ci && node examples/navigate.js --address SIM:50051 --steps 500"): Shell(),
-    ("docs/deployment.md", "python3 -c 'import secrets; print(secrets.token_urlsafe(32))' > token && chmod 600 token"): Shell(),
+    ("docs/deployment.md", ".venv/bin/swarmnav-health SIM:50051"): Shell(expect=(r"(?m): SERVING$",)),
+    ("docs/deployment.md", "cd clients/node && npm ci && node examples/navigate.js --add"): Shell(),
+    ("docs/deployment.md", "python3 -c 'import secrets; print(secrets.token_urlsafe(32))"): Shell(),
     ("docs/deployment.md", "from swarmnav import Client"): Python(),
-    ("docs/mlagents.md", "python3.11 -m venv .venv-mlagents && .venv-mlagents/bin/pip install -r tests/mlagents/requirements.txt"): NotRun(
+    ("docs/mlagents.md", "python3.11 -m venv .venv-mlagents && .venv-mlagents/bin/pip "): NotRun(
         "installs mlagents-envs from PyPI (minutes, the network); tests/mlagents/conftest.py builds "
         "the same venv from the same requirements file"
     ),
@@ -156,16 +154,16 @@ CATALOGUE: dict[tuple[str, str], Check] = {
         "needs mlagents_envs, in a venv of its own (protobuf 3.20); tests/mlagents drives "
         "swarmnav-mlagents-env through the same UnityEnvironment calls"
     ),
-    ("docs/protocol.md", ".venv/bin/swarmnav-server --host 127.0.0.1 --port 50051     # --port 0 picks a free port"): Shell(),
-    ("docs/results.md", ".venv/bin/swarmnav-eval --checkpoint checkpoints/basic-hybrid-4fc.pt --scenario basic \\"): Shell(),
-    ("docs/results.md", "swarmnav-tables --checkpoint hybrid=checkpoints/basic-hybrid-4fc.pt --navigate --trials 20000 \\"): Shell(),
-    ("docs/training.md", ".venv/bin/swarmnav-train --config configs/basic.yaml                 # local server, runs/basic-TIME/"): Shell(
+    ("docs/protocol.md", ".venv/bin/swarmnav-server --host 127.0.0.1 --port 50051"): Shell(),
+    ("docs/results.md", ".venv/bin/swarmnav-eval --checkpoint checkpoints/basic-hybri"): Shell(),
+    ("docs/results.md", "swarmnav-tables --checkpoint hybrid=checkpoints/basic-hybrid"): Shell(),
+    ("docs/training.md", ".venv/bin/swarmnav-train --config configs/basic.yaml"): Shell(
         prepare=(".venv/bin/swarmnav-train --config configs/basic.yaml --run-dir runs/basic",),
         why_prepare="`--run-dir runs/basic --resume` continues README's run (`make train`)",
     ),
     ("docs/training.md", "# configs/pure_rl.yaml"): ShippedYaml(),
-    ("docs/viewer.md", ".venv/bin/swarmnav-server --viewer-port 8080    # then open http://127.0.0.1:8080/"): Shell(),
-    ("docs/viewer.md", ".venv/bin/swarmnav-eval --checkpoint checkpoints/basic-hybrid-4fc.pt --scenario basic \\"): Shell(),
+    ("docs/viewer.md", ".venv/bin/swarmnav-server --viewer-port 8080"): Shell(),
+    ("docs/viewer.md", ".venv/bin/swarmnav-eval --checkpoint checkpoints/basic-hybri"): Shell(),
 }
 
 
@@ -175,7 +173,9 @@ def _page_name(page: Path) -> str:
 
 def test_every_block_is_classified() -> None:
     unlisted = [block.where() for block in all_blocks() if block.key not in CATALOGUE]
-    assert not unlisted, "add these blocks to CATALOGUE (run, check or NotRun with why): " + "; ".join(unlisted)
+    assert not unlisted, "add these blocks to CATALOGUE (run, check or NotRun with why): " + "; ".join(
+        unlisted
+    )
 
 
 def test_the_catalogue_lists_no_block_that_is_gone() -> None:
@@ -242,3 +242,10 @@ def test_page_blocks_run(page: str, server_address: str, tmp_path: Path) -> None
                 raise AssertionError(f"{block.where()}: {error}") from None
     finally:
         sandbox.close()
+
+
+def test_a_transcript_compares_layouts_not_figures() -> None:
+    parsed = transcript("$ swarmnav-bench sim\nsim: 1,252,810 agent-steps/s  (N=80)\n\n$ other\n")
+    assert parsed == [("swarmnav-bench sim", ["sim: 1,252,810 agent-steps/s  (N=80)"]), ("other", [])]
+    assert _shape("sim: 1,252,810 agent-steps/s  (N=80)") == _shape("sim: 535,116 agent-steps/s (N=8)")
+    assert _shape("  errors    0") != _shape("  failures  0")
