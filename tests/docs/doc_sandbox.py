@@ -72,13 +72,12 @@ def program(command: str) -> str:
 
 
 def _options(command: str) -> tuple[dict[str, str], dict[str, str]]:
+    """The options `SET_OPTIONS` and `SHRINK_OPTIONS` give the command's program and subcommand."""
     name = program(command)
-    found_set: dict[str, str] = {}
-    found_shrink: dict[str, str] = {}
-    for key in (name.split(" ")[0], name):
-        found_set.update(SET_OPTIONS.get(key, {}) if key else {})
-        found_shrink.update(SHRINK_OPTIONS.get(key, {}) if key else {})
-    return found_set, found_shrink
+    keys = (name.split(" ")[0], name)
+    set_options = {k: v for key in keys for k, v in SET_OPTIONS.get(key, {}).items()}
+    shrink_options = {k: v for key in keys for k, v in SHRINK_OPTIONS.get(key, {}).items()}
+    return set_options, shrink_options
 
 
 def adapt(command: str, port: int) -> str:
