@@ -85,6 +85,9 @@ def adapt(command: str, port: int) -> str:
     the documented address 50051 (also as `SIM:` or `host-a:`) pointed at ``port``."""
     command = DOCUMENTED_ADDRESS.sub(f"127.0.0.1:{port}", command)
     set_options, shrink_options = _options(command)
+    if program(command) == "swarmnav-eval" and re.search(r"\s--render\b", command):
+        # a rendered episode takes none of the test protocol's flags (the command refuses them)
+        set_options = {k: v for k, v in set_options.items() if k not in ("--trials", "--max-steps")}
     if not set_options and not shrink_options:
         return command
     command = strip_comment(command)

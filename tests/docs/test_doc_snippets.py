@@ -11,6 +11,7 @@ the test session's server, or the server a block of the page starts (a later blo
 from __future__ import annotations
 
 import re
+import subprocess
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -114,6 +115,7 @@ Check = Shell | Python | Node | Console | ShippedYaml | NotRun
 
 NO_DOCKER = "Docker: no Docker engine on the test machine (tests/deploy checks the files)"
 DIAGRAM = "a diagram, no code"
+WORKED_EXAMPLE = "a worked-example diff: tests/sim/test_worked_examples.py applies it to a copy and runs it"
 TRAIN_BENCH = (
     "times the paper's model (collection and 4 x 256 updates of 16,384 rows): tens of seconds "
     "here, and no flag makes it smaller but --config, which would time another model"
@@ -136,6 +138,8 @@ CATALOGUE: dict[tuple[str, str], Check] = {
     ("README.md", ".venv/bin/swarmnav-train --config configs/basic.yaml --run-d"): Shell(),
     ("README.md", "docker compose up --build"): NotRun(NO_DOCKER),
     ("docs/architecture.md", "swarmnav_trainer | swarmnav_server.cli the commands; neither"): NotRun(DIAGRAM),
+    ("docs/architecture.md", "diff --git a/server/swarmnav_server/sim/observation.py b/ser"): NotRun(WORKED_EXAMPLE),
+    ("docs/architecture.md", "diff --git a/server/swarmnav_server/sim/config.py b/server/s"): NotRun(WORKED_EXAMPLE),
     ("docs/benchmarks.md", "$ swarmnav-bench sim --scenario basic --agents 80 --worlds 1"): Console(
         skip=(("swarmnav-train-bench", TRAIN_BENCH),)
     ),
@@ -162,6 +166,9 @@ CATALOGUE: dict[tuple[str, str], Check] = {
         why_prepare="`--run-dir runs/basic --resume` continues README's run (`make train`)",
     ),
     ("docs/training.md", "# configs/pure_rl.yaml"): ShippedYaml(),
+    ("docs/training.md", "swarmnav-train: U updates, S agent-steps in H:MM:SS; checkpo"): NotRun(
+        "what a stopped run prints (tests/trainer/test_clean_stop.py stops a real run and reads it)"
+    ),
     ("docs/viewer.md", ".venv/bin/swarmnav-server --viewer-port 8080"): Shell(),
     ("docs/viewer.md", ".venv/bin/swarmnav-eval --checkpoint checkpoints/basic-hybri"): Shell(),
 }
@@ -195,13 +202,14 @@ def test_keys_are_unique_within_a_page() -> None:
 
 
 def test_make_train_is_the_readmes_command() -> None:
-    makefile = (REPO / "Makefile").read_text(encoding="utf-8")
-    variables = dict(re.findall(r"^(\w+)\s*[:?]?=\s*(\S+)", makefile, re.MULTILINE))
-    recipe = re.search(r"^train:.*\n\t(.+)$", makefile, re.MULTILINE)
-    assert recipe
-    expanded = re.sub(r"\$\((\w+)\)", lambda m: variables[m.group(1)], recipe.group(1))
+    shown = subprocess.run(
+        ["make", "--no-print-directory", "-n", "-o", "install", "train"], cwd=REPO, capture_output=True,
+        text=True, timeout=60, check=True,
+    ).stdout.splitlines()  # fmt: skip
     readme = [b for b in page_blocks(REPO / "README.md") if "# = make train" in b.text]
-    assert readme and strip_comment(commands(readme[0].text)[0]) == expanded
+    assert readme
+    documented = strip_comment(commands(readme[0].text)[0])
+    assert shown and shown[-1].rstrip().endswith(documented), shown
 
 
 def test_adapt_changes_only_ports_and_sizes() -> None:
