@@ -115,7 +115,7 @@ Check = Shell | Python | Node | Console | ShippedYaml | NotRun
 
 NO_DOCKER = "Docker: no Docker engine on the test machine (tests/deploy checks the files)"
 DIAGRAM = "a diagram, no code"
-WORKED_EXAMPLE = "a worked-example diff: tests/sim/test_worked_examples.py applies it to a copy and runs it"
+DIFF = "a worked-example diff: tests/sim/test_worked_examples.py applies it to a copy and runs it"
 TRAIN_BENCH = (
     "times the paper's model (collection and 4 x 256 updates of 16,384 rows): tens of seconds "
     "here, and no flag makes it smaller but --config, which would time another model"
@@ -138,8 +138,8 @@ CATALOGUE: dict[tuple[str, str], Check] = {
     ("README.md", ".venv/bin/swarmnav-train --config configs/basic.yaml --run-d"): Shell(),
     ("README.md", "docker compose up --build"): NotRun(NO_DOCKER),
     ("docs/architecture.md", "swarmnav_trainer | swarmnav_server.cli the commands; neither"): NotRun(DIAGRAM),
-    ("docs/architecture.md", "diff --git a/server/swarmnav_server/sim/observation.py b/ser"): NotRun(WORKED_EXAMPLE),
-    ("docs/architecture.md", "diff --git a/server/swarmnav_server/sim/config.py b/server/s"): NotRun(WORKED_EXAMPLE),
+    ("docs/architecture.md", "diff --git a/server/swarmnav_server/sim/observation.py b/ser"): NotRun(DIFF),
+    ("docs/architecture.md", "diff --git a/server/swarmnav_server/sim/config.py b/server/s"): NotRun(DIFF),
     ("docs/benchmarks.md", "$ swarmnav-bench sim --scenario basic --agents 80 --worlds 1"): Console(
         skip=(("swarmnav-train-bench", TRAIN_BENCH),)
     ),
