@@ -9,6 +9,10 @@ NODE_CLIENT := clients/node
 NODE_CLIENT_STAMP := $(NODE_CLIENT)/node_modules/.installed-stamp
 EXTRAS := server,gymnasium,pettingzoo,trainer,dev
 CHROMIUM := /usr/bin/chromium
+APT_INSTALL := apt-get update && apt-get install -y --no-install-recommends chromium
+SUDO_APT_INSTALL := sudo apt-get update && sudo apt-get install -y --no-install-recommends chromium
+# pytest's workers (pytest-xdist): one per core; `make test PYTEST_WORKERS=0` runs in one process.
+PYTEST_WORKERS ?= auto
 # `make train`'s run; e.g. `make train CONFIG=configs/basic_masked.yaml RUN=runs/basic_masked`.
 CONFIG ?= configs/basic.yaml
 RUN    ?= runs/basic
@@ -30,9 +34,18 @@ $(NODE_CLIENT_STAMP): $(NODE_CLIENT)/package.json $(NODE_CLIENT)/package-lock.js
 	touch $(NODE_CLIENT_STAMP)
 
 # The viewer's browser test (tests/viewer) drives Debian's chromium, headless, through the
-# root's playwright-core (installed by npm ci above).
+# root's playwright-core (installed by npm ci above). Installed as root or with passwordless
+# sudo; otherwise this prints the command to run and the tests go on with that test skipped,
+# saying why (with CI=true a chromium that cannot be installed is an error, here and there).
 $(CHROMIUM):
-	apt-get update && apt-get install -y --no-install-recommends chromium
+	@if [ "$$(id -u)" = 0 ]; then set -x; $(APT_INSTALL); \
+	elif command -v sudo >/dev/null && sudo -n true 2>/dev/null; then set -x; sudo sh -c '$(APT_INSTALL)'; \
+	else \
+	  echo "*** $(CHROMIUM) is missing, and make cannot install it (not root, no passwordless sudo)."; \
+	  echo "*** Install it with:  $(SUDO_APT_INSTALL)"; \
+	  if [ "$$CI" = true ]; then echo "*** CI=true: every test must run; stopping."; exit 1; fi; \
+	  echo "*** Until then tests/viewer/test_browser.py is SKIPPED."; \
+	fi
 
 install: $(STAMP) $(NODE_STAMP) $(NODE_CLIENT_STAMP)
 
@@ -46,7 +59,7 @@ proto: install
 	$(PY) scripts/generate_proto.py
 
 test: lint $(CHROMIUM)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(PYTEST_WORKERS)
 	cd $(NODE_CLIENT) && SWARMNAV_SERVER=$(CURDIR)/$(VENV)/bin/swarmnav-server npm test
 
 train: install

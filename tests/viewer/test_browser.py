@@ -1,7 +1,8 @@
 """The viewer page in a real browser: Debian's chromium, headless, driven by playwright-core
 (tests/viewer/browser_check.mjs) against a real server whose session a thread steps.
 
-`make test` installs both (apt-get chromium; npm ci at the root for playwright-core).
+`make test` installs both (apt-get chromium where it can; npm ci at the root for playwright-core);
+without them the tests skip, saying what is missing and how to install it (under CI=true they fail).
 To refresh docs/viewer.md's screenshot: SWARMNAV_VIEWER_SCREENSHOT=docs/figures/viewer.png.
 """
 
@@ -23,13 +24,35 @@ ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = Path(__file__).with_name("browser_check.mjs")
 CHROMIUM = os.environ.get("SWARMNAV_CHROMIUM", "/usr/bin/chromium")
 BROWSER_TIMEOUT_S = 90
+INSTALL_CHROMIUM = "sudo apt-get update && sudo apt-get install -y --no-install-recommends chromium"
+
+
+def missing_tools() -> list[str]:
+    """What this machine lacks to run the browser check, each with the command that installs it."""
+    missing = []
+    if shutil.which("node") is None:
+        missing.append("node (Node.js 20 or later) is not on PATH")
+    if not Path(CHROMIUM).exists():
+        missing.append(f"{CHROMIUM} is missing: run `{INSTALL_CHROMIUM}` (or set SWARMNAV_CHROMIUM)")
+    if not (ROOT / "node_modules" / "playwright-core").is_dir():
+        missing.append("node_modules/playwright-core is missing: run `make install` (npm ci)")
+    return missing
+
+
+@pytest.fixture(autouse=True)
+def browser_tools() -> None:
+    """Skip, loudly, before any server starts where a tool is missing; fail instead under CI=true."""
+    missing = missing_tools()
+    if missing:
+        reason = "BROWSER TEST NOT RUN: " + "; ".join(missing)
+        if os.environ.get("CI") == "true":  # CI must run every test
+            pytest.fail(f"CI=true: {reason}", pytrace=False)
+        pytest.skip(reason)
 
 
 def browser_check(options: dict) -> dict:
     node = shutil.which("node")
-    playwright = ROOT / "node_modules" / "playwright-core"
-    if node is None or not Path(CHROMIUM).exists() or not playwright.is_dir():
-        pytest.skip("needs node, chromium and playwright-core (make test installs them)")
+    assert node is not None
     done = subprocess.run(
         [node, str(SCRIPT), json.dumps({**options, "chromium": CHROMIUM})],
         capture_output=True, text=True, timeout=BROWSER_TIMEOUT_S, cwd=ROOT,
