@@ -12,6 +12,7 @@ CHROMIUM := /usr/bin/chromium
 APT_INSTALL := apt-get update && apt-get install -y --no-install-recommends chromium
 SUDO_APT_INSTALL := sudo apt-get update && sudo apt-get install -y --no-install-recommends chromium
 # pytest's workers (pytest-xdist): one per core; `make test PYTEST_WORKERS=0` runs in one process.
+# loadgroup: tests marked xdist_group (the deploy tests' shared server image) share a worker.
 PYTEST_WORKERS ?= auto
 # `make train`'s run; e.g. `make train CONFIG=configs/basic_masked.yaml RUN=runs/basic_masked`.
 CONFIG ?= configs/basic.yaml
@@ -59,7 +60,7 @@ proto: install
 	$(PY) scripts/generate_proto.py
 
 test: lint $(CHROMIUM)
-	$(PY) -m pytest -q -n $(PYTEST_WORKERS)
+	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup
 	cd $(NODE_CLIENT) && SWARMNAV_SERVER=$(CURDIR)/$(VENV)/bin/swarmnav-server npm test
 
 train: install

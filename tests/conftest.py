@@ -7,6 +7,11 @@
   (e.g. ``max_sessions=2``), stopped after the test.
 - ``start_server_process(*args)``: the ``swarmnav-server`` command in a subprocess on
   port 0; returns a `ServerProcess` once it has printed its ``listening on`` line.
+
+Under pytest-xdist (``make test``: ``-n auto``) every session fixture runs once per worker,
+and the simulator's kernels are compiled (or loaded from numba's cache) once, before the
+workers start. Something costly to build once per run, whichever worker asks first:
+``run_shared.built_once``.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from swarmnav.v1 import simulator_pb2_grpc
 from swarmnav_server.cli.server import ViewedServer
 from swarmnav_server.service import ServerOptions, SimulatorServer
 from swarmnav_server.sim.scenario import Scenario
+from swarmnav_server.sim.warmup import warm_up_kernels
 
 # A developer's own token settings must not reach the servers and clients the tests start
 # (tests of auth set them explicitly).
@@ -38,6 +44,50 @@ HOST = "127.0.0.1"
 READY_PREFIX = "swarmnav-server listening on "
 STARTUP_TIMEOUT_S = 180.0  # a fresh install compiles the kernels first (about 40 s here)
 SHARED_MAX_SESSIONS = 4096  # tests need not close their sessions on the shared server
+
+
+# The longest tests of a measured run (--durations), in that order: xdist's workers start
+# them first and the short ones fill in around them, instead of one worker running a long
+# test alone at the end. A name that no longer exists is ignored; parameters all match.
+LONG_TESTS_FIRST = (
+    "tests/trainer/test_train.py::test_reward_rises_when_collecting_from_two_servers",
+    "tests/trainer/test_faults.py::test_a_trainer_killed_as_its_temporary_checkpoint_appears_resumes",
+    "tests/sim/test_navmesh.py::test_paths_follow_the_paper_cost_corridor_on_random_rectangle_maps",
+    "tests/trainer/test_eval_cli.py::test_the_committed_checkpoint_beats_navigate",
+    "tests/deploy/test_remote_training.py::test_trainer_and_node_client_share_one_server",
+    "tests/trainer/test_training_validation.py::test_validation_changes_no_weight",
+    "tests/trainer/test_eval_cli.py::test_a_trained_checkpoint_writes_the_table_and_figures",
+    "tests/trainer/test_train.py::test_resume_continues_exactly",
+    "tests/deploy/test_compose.py::test_every_service_command_runs_and_gets_healthy",
+    "tests/service/test_load_bench.py::test_load_bench_prints_every_figure_as_json",
+    "tests/trainer/test_eval_cli.py::test_a_temperature_samples_the_checkpoint_and_a_bad_one_is_refused",
+    "tests/trainer/test_faults.py::test_a_trainer_killed_in_a_checkpoint_save_resumes_from_the_previous_one",
+    "tests/trainer/test_faults.py::test_a_run_survives_two_server_kills",
+)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Under xdist, move `LONG_TESTS_FIRST` to the front (a stable sort: the rest keep their order)."""
+    if not hasattr(config, "workerinput"):
+        return  # no workers: the order changes nothing
+    rank = {name: place for place, name in enumerate(LONG_TESTS_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("[", 1)[0], len(rank)))
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """With xdist workers to come, compile the kernels here first, once, into numba's cache.
+
+    Otherwise, on a fresh clone, every worker and the first server processes the tests
+    start would each compile the same kernels at the same time, on the same few cores.
+    xdist starts its workers in its own (trylast) ``pytest_sessionstart``, after this one.
+    """
+    config = session.config
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+        return  # an xdist worker, or no workers
+    seconds = warm_up_kernels()
+    reporter = config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None and seconds > 5.0:  # it compiled (a cached load takes about a second)
+        reporter.write_line(f"simulator kernels compiled in {seconds:.0f} s, before the workers started")
 
 
 @pytest.fixture(scope="session")

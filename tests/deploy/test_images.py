@@ -5,28 +5,21 @@ finds healthy."""
 
 from __future__ import annotations
 
-import shutil
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
-from deploy_files import REPO, Stage, dockerfile_stages, exec_form, healthcheck_command
-from processes import Service, environment, free_port, succeeds, wait_until
+from deploy_files import REPO, exec_form, healthcheck_command
+from processes import Service, free_port, succeeds, wait_until
+from server_image import STAGES, ServerImage, install_steps
 
-STAGES = dockerfile_stages(REPO / "Dockerfile")
 README = (REPO / "README.md").read_text(encoding="utf-8")
-SKIPPED_BY_CONTEXT = shutil.ignore_patterns("__pycache__", "*.pyc", "node_modules", "*.egg-info")
 WARM_START_S = 30.0  # a start that compiled the kernels takes about 40 s here, a warm one 1-2 s
 
 
 def _one_line(text: str) -> str:
     return " ".join(text.replace("\\\n", " ").split())
-
-
-def _install_steps(stage: Stage) -> list[str]:
-    return [run for run in stage.all("RUN") if "pip install" in run]
 
 
 def test_the_images_are_a_server_without_torch_and_a_trainer() -> None:
@@ -35,51 +28,27 @@ def test_the_images_are_a_server_without_torch_and_a_trainer() -> None:
     assert server.base == trainer.base == "base"
     assert exec_form(server.last("CMD")) == ["swarmnav-server", "--host", "0.0.0.0", "--port", "50051"]
     assert healthcheck_command(server.last("HEALTHCHECK"))[0] == "swarmnav-health"
-    assert all("torch" not in run and "[trainer]" not in run for run in _install_steps(STAGES["base"]))
-    assert any("'.[trainer]'" in run for run in _install_steps(trainer))
+    assert all("torch" not in run and "[trainer]" not in run for run in install_steps(STAGES["base"]))
+    assert any("'.[trainer]'" in run for run in install_steps(trainer))
     assert "USER swarmnav" in [f"USER {user}" for user in server.all("USER")]
     assert "python -m swarmnav_server.sim.warmup" in server.all("RUN")
 
 
 @pytest.mark.parametrize("stage", ["base", "trainer"])
 def test_install_steps_are_the_readme_commands(stage: str) -> None:
-    steps = _install_steps(STAGES[stage])
+    steps = install_steps(STAGES[stage])
     assert steps
     readme = _one_line(README)
     for step in steps:
         assert _one_line(step) in readme, f"Dockerfile step not in README: {step}"
 
 
-def test_server_image_steps_give_a_healthy_server_without_torch(tmp_path: Path) -> None:
-    base, server = STAGES["base"], STAGES["server"]
-    context = tmp_path / "opt-swarmnav"  # the image's WORKDIR
-    assert base.last("WORKDIR") == "/opt/swarmnav"
-    for copy in base.all("COPY"):
-        *sources, destination = copy.split()
-        for source in sources:
-            target = context / destination
-            if destination.endswith("/"):
-                target = target / Path(source).name
-            if (REPO / source).is_dir():
-                shutil.copytree(REPO / source, target, ignore=SKIPPED_BY_CONTEXT)
-            else:
-                target.parent.mkdir(parents=True, exist_ok=True)
-                shutil.copy2(REPO / source, target)
-    venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
-    env = environment(venv / "bin")
-    for step in _install_steps(base):
-        done = subprocess.run(["bash", "-c", step], cwd=context, env=env, capture_output=True, text=True,
-                              timeout=600)  # fmt: skip
-        assert done.returncode == 0, f"{step}\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
-
-    for step in server.all("RUN"):  # as the image's user: fill numba's cache
-        done = subprocess.run(["bash", "-c", step], cwd=context, env=env, capture_output=True, text=True,
-                              timeout=600)  # fmt: skip
-        assert done.returncode == 0, f"{step}\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
-        assert "simulator kernels ready in" in done.stdout
-
-    python = str(venv / "bin" / "python")
+def test_server_image_steps_give_a_healthy_server_without_torch(
+    server_image: ServerImage, tmp_path: Path
+) -> None:
+    assert all("simulator kernels ready in" in output for output in server_image.run_outputs)
+    server, env = STAGES["server"], server_image.env
+    python = str(server_image.bin / "python")
     probe = "import importlib.util as u; print(u.find_spec('torch') is None)"
     found = subprocess.run([python, "-c", probe], capture_output=True, text=True, env=env)
     assert found.stdout.strip() == "True", "torch is in the server image"

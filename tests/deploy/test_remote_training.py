@@ -16,7 +16,7 @@ TINY_CONFIG = """\
 env: {scenario: basic, agents: 4, worlds: 2, sessions: 2, arena_size: 30.0, world: {max_trial_steps: 100}}
 model: {hidden_units: 16, layers: 1, frame_stack: 1}
 ppo: {buffer_size: 512, batch_size: 128, epochs: 1}
-run: {total_steps: 8192, checkpoint_every: 4}
+run: {total_steps: 5120, checkpoint_every: 4}
 """
 
 
@@ -37,7 +37,7 @@ def test_trainer_and_node_client_share_one_server(start_server_process: Callable
     assert figures["steps"] == 400 and figures["trials"] > 0
     assert trainer.returncode == 0, trainer_out + trainer_err
     assert f"collecting from 1 server(s): {server.address}" in trainer_out
-    assert "update 10: 5,120/8,192 agent-steps, succ" in trainer_out  # a log line, as containers show
+    assert "update 10: 5,120/5,120 agent-steps, succ" in trainer_out  # a log line, as containers show
     assert (tmp_path / "run" / "checkpoint.pt").is_file()
     assert health.main([server.address]) == 0, "the server is still serving after both clients left"
     server.process.terminate()

@@ -1,32 +1,25 @@
 """A ``.[server]``-only install: every console script it installs answers ``--help``, and a
 trainer command that needs what only the trainer extra installs names that extra.
 
-The install is real (``pip install -c constraints.txt '.[server]'`` into a fresh venv, from a
-copy of the files a wheel is built from); pip's cache keeps it to about a minute. Without
-a reachable package index the test is skipped, saying so loudly.
+The install is real: the server image's (``pip install -c constraints.txt '.[server]'`` into a
+fresh venv, from the files the Dockerfile copies; the ``server_image`` fixture of
+tests/deploy/server_image.py builds it once per test run). Without a reachable package index
+the tests are skipped, saying so loudly.
 """
 
 from __future__ import annotations
 
-import shutil
 import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import pytest
 from deploy_files import REPO
-from processes import environment
+from server_image import ServerImage
 
 pytestmark = pytest.mark.timeout(900)
 
-SOURCES = ("pyproject.toml", "README.md", "constraints.txt", "clients/python", "server", "trainer",
-           "scenarios")  # fmt: skip
 SCRIPTS = sorted(tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["project"]["scripts"])
-SKIPPED = shutil.ignore_patterns("__pycache__", "*.pyc", "node_modules", "*.egg-info", "build")
-#: pip's words for an index it could not reach (no network), as opposed to a failed install.
-UNREACHABLE = ("NewConnectionError", "Failed to establish a new connection", "Temporary failure in name",
-               "Network is unreachable", "Name or service not known")  # fmt: skip
 EXTRA = "needs the trainer extra (torch is not installed): pip install 'swarmnav[trainer]'"
 #: A command of the trainer extra doing real work, and where (the run dir must stay unwritten).
 NEEDS_TORCH = {
@@ -37,30 +30,10 @@ NEEDS_TORCH = {
 }
 
 
-@pytest.fixture(scope="module")
-def server_only(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, str]]:
+@pytest.fixture
+def server_only(server_image: ServerImage) -> tuple[Path, dict[str, str]]:
     """(the venv's bin folder, its environment) after ``pip install '.[server]'`` alone."""
-    root = tmp_path_factory.mktemp("server-only")
-    source = root / "source"
-    for name in SOURCES:
-        if (REPO / name).is_dir():
-            shutil.copytree(REPO / name, source / name, ignore=SKIPPED)
-        else:
-            (source / name).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(REPO / name, source / name)
-    venv = root / "venv"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
-    env = environment(venv / "bin")
-    install = [str(venv / "bin" / "python"), "-m", "pip", "install", "-q", "--progress-bar", "off",
-               "-c", "constraints.txt", ".[server]"]  # fmt: skip
-    done = subprocess.run(install, cwd=source, env=env, capture_output=True, text=True, timeout=800)
-    if done.returncode != 0 and any(word in done.stderr for word in UNREACHABLE):
-        pytest.skip(
-            "NO NETWORK: pip could not reach the package index, so the [server]-only install and its "
-            f"console scripts were NOT tested: {done.stderr.strip().splitlines()[-1]}"
-        )
-    assert done.returncode == 0, f"{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
-    return venv / "bin", env
+    return server_image.bin, server_image.env
 
 
 def run(bin_dir: Path, env: dict[str, str], cwd: Path, *argv: str) -> subprocess.CompletedProcess[str]:
