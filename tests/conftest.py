@@ -39,6 +39,11 @@ from swarmnav_server.sim.warmup import warm_up_kernels
 # (tests of auth set them explicitly).
 for _name in ("SWARMNAV_TOKEN", "SWARMNAV_TOKEN_FILE"):
     os.environ.pop(_name, None)
+# One OpenMP thread for torch (and BLAS) in the test processes and the trainers and servers
+# they start, unless set: with two xdist workers, each process's pool of one thread per
+# core spins against the others' (two tiny training runs side by side took 4-8x as long).
+# Set before any test module imports torch.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 HOST = "127.0.0.1"
 READY_PREFIX = "swarmnav-server listening on "
@@ -46,23 +51,21 @@ STARTUP_TIMEOUT_S = 180.0  # a fresh install compiles the kernels first (about 4
 SHARED_MAX_SESSIONS = 4096  # tests need not close their sessions on the shared server
 
 
-# The longest tests of a measured run (--durations), in that order: xdist's workers start
-# them first and the short ones fill in around them, instead of one worker running a long
-# test alone at the end. A name that no longer exists is ignored; parameters all match.
+# The longest tests of measured runs (--durations; the deploy tests' server image, longer
+# still, comes first by --dist loadgroup), longest first: xdist's workers start them first
+# and the short ones fill in around them, instead of one worker running a long test alone
+# at the end. A name that no longer exists is ignored; parameters all match.
 LONG_TESTS_FIRST = (
-    "tests/trainer/test_train.py::test_reward_rises_when_collecting_from_two_servers",
-    "tests/trainer/test_faults.py::test_a_trainer_killed_as_its_temporary_checkpoint_appears_resumes",
     "tests/sim/test_navmesh.py::test_paths_follow_the_paper_cost_corridor_on_random_rectangle_maps",
-    "tests/trainer/test_eval_cli.py::test_the_committed_checkpoint_beats_navigate",
     "tests/deploy/test_remote_training.py::test_trainer_and_node_client_share_one_server",
-    "tests/trainer/test_training_validation.py::test_validation_changes_no_weight",
-    "tests/trainer/test_eval_cli.py::test_a_trained_checkpoint_writes_the_table_and_figures",
-    "tests/trainer/test_train.py::test_resume_continues_exactly",
     "tests/deploy/test_compose.py::test_every_service_command_runs_and_gets_healthy",
+    "tests/trainer/test_train.py::test_reward_rises_when_collecting_from_two_servers",
+    "tests/mlagents/test_mlagents_env.py::test_unity_environment_launches_steps_and_closes_the_env",
+    "tests/trainer/test_eval_cli.py::test_the_committed_checkpoint_beats_navigate",
+    "tests/service/test_server_group.py::test_a_busy_port_is_refused_by_a_group_and_a_group_port_by_a_lone_server",
     "tests/service/test_load_bench.py::test_load_bench_prints_every_figure_as_json",
-    "tests/trainer/test_eval_cli.py::test_a_temperature_samples_the_checkpoint_and_a_bad_one_is_refused",
-    "tests/trainer/test_faults.py::test_a_trainer_killed_in_a_checkpoint_save_resumes_from_the_previous_one",
-    "tests/trainer/test_faults.py::test_a_run_survives_two_server_kills",
+    "tests/trainer/test_faults.py::test_a_trainer_killed_as_its_temporary_checkpoint_appears_resumes",
+    "tests/trainer/test_local_server.py::test_the_local_server_stops_with_the_trainer",
 )
 
 
