@@ -39,10 +39,10 @@ from swarmnav_server.sim.warmup import warm_up_kernels
 # (tests of auth set them explicitly).
 for _name in ("SWARMNAV_TOKEN", "SWARMNAV_TOKEN_FILE"):
     os.environ.pop(_name, None)
-# One OpenMP thread for torch (and BLAS) in the test processes and the trainers and servers
-# they start, unless set: with two xdist workers, each process's pool of one thread per
-# core spins against the others' (two tiny training runs side by side took 4-8x as long).
-# Set before any test module imports torch.
+# One OpenMP thread, unless set, for torch in the test processes (the test modules import it
+# after this) and for every process the tests start (trainers, servers): with two xdist
+# workers, each process's pool of one thread per core spins against the others' (two tiny
+# training runs side by side took three times as long).
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 HOST = "127.0.0.1"
