@@ -1,5 +1,5 @@
 # The default run (basic.yaml) trained in a world with both safety masks on and a crowding
-# penalty, cut to fit 30 minutes on a 2-core CPU: 3 epochs over 10.5 M agent-steps instead
+# penalty, cut to a 30-minute budget: 3 epochs over 10.5 M agent-steps instead
 # of 4 over 14 M. None of the three is in the paper. Its policy is meant to be evaluated
 # with both masks on (its world config has them), and it validates as basic.yaml does, in
 # this masked world. What each seed did with it: docs/experiments.md.

@@ -419,9 +419,9 @@ class World:
             worlds are split into that many contiguous chunks whose kinematics, contacts
             and sensing run in parallel (the kernels release the GIL); ended trials are
             re-initialised in world order on the calling thread, so the results are
-            bit-identical for every thread count. Serial by default: on the shared 2-vCPU
-            machine, busy with other work, W = 16 took 1.16-1.18 ms per step on 2 threads
-            against 0.97-1.02 ms on one.
+            bit-identical for every thread count. Serial by default: on a machine with few
+            cores, busy with other work, two threads can be slower than one
+            (docs/benchmarks.md).
     """
 
     # Flat (A, ...) per-agent arrays, views of the `AgentState` (rebuilt by each reset).
