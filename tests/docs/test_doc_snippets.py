@@ -144,6 +144,9 @@ CATALOGUE: dict[tuple[str, str], Check] = {
         skip=(("swarmnav-train-bench", TRAIN_BENCH),)
     ),
     ("docs/benchmarks.md", "$ swarmnav-train-bench model --config configs/basic.yaml"): NotRun(TRAIN_BENCH),
+    ("docs/benchmarks.md", "git clone -b BRANCH REPO /tmp/clone && cd /tmp/clone"): NotRun(
+        "times the whole suite from a fresh clone, this test in it (CI runs the same make test)"
+    ),
     ("docs/deployment.md", "docker build --target server -t swarmnav-server:0.1.0 ."): NotRun(NO_DOCKER),
     ("docs/deployment.md", ".venv/bin/swarmnav-server --host 0.0.0.0 --port 50051"): Shell(),
     ("docs/deployment.md", ".venv/bin/swarmnav-health SIM:50051"): Shell(expect=(r"(?m): SERVING$",)),
