@@ -19,8 +19,10 @@ from __future__ import annotations
 import os
 import queue
 import subprocess
+import sys
 import tempfile
 import threading
+import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,7 +35,6 @@ from swarmnav.v1 import simulator_pb2_grpc
 from swarmnav_server.cli.server import ViewedServer
 from swarmnav_server.service import ServerOptions, SimulatorServer
 from swarmnav_server.sim.scenario import Scenario
-from swarmnav_server.sim.warmup import warm_up_kernels
 
 # A developer's own token settings must not reach the servers and clients the tests start
 # (tests of auth set them explicitly).
@@ -56,6 +57,8 @@ SHARED_MAX_SESSIONS = 4096  # tests need not close their sessions on the shared 
 # and the short ones fill in around them, instead of one worker running a long test alone
 # at the end. A name that no longer exists is ignored; parameters all match.
 LONG_TESTS_FIRST = (
+    "tests/docs/test_doc_snippets.py::test_page_blocks_run",
+    "tests/sim/test_worked_examples.py::test_the_examples_apply_and_add_an_observation_field_and_a_reward_term",
     "tests/sim/test_navmesh.py::test_paths_follow_the_paper_cost_corridor_on_random_rectangle_maps",
     "tests/deploy/test_remote_training.py::test_trainer_and_node_client_share_one_server",
     "tests/deploy/test_compose.py::test_every_service_command_runs_and_gets_healthy",
@@ -77,20 +80,71 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     items.sort(key=lambda item: rank.get(item.nodeid.split("[", 1)[0], len(rank)))
 
 
+#: Where the controller's warm-up writes its compile time once the kernels are in numba's cache.
+KERNELS_READY = "SWARMNAV_TEST_KERNELS_READY"
+#: Tests that use no compiled kernel of this checkout (they install their own copy): they
+#: start at once, beside the warm-up.
+NO_KERNEL_WAIT = ("tests/deploy/test_images.py", "tests/deploy/test_server_extra.py")
+_WARM_UP = pytest.StashKey[subprocess.Popen]()
+_WARM_UP_CODE = """import sys
+from pathlib import Path
+from swarmnav_server.sim.warmup import warm_up_kernels
+done = Path(sys.argv[1])
+seconds = -1.0
+try:
+    seconds = warm_up_kernels()
+finally:
+    done.with_suffix(".tmp").write_text(f"{seconds:.0f}")
+    done.with_suffix(".tmp").rename(done)
+"""
+
+
 def pytest_sessionstart(session: pytest.Session) -> None:
-    """With xdist workers to come, compile the kernels here first, once, into numba's cache.
+    """With xdist workers to come, compile the kernels once, into numba's cache, in a process
+    of its own beside the first tests.
 
     Otherwise, on a fresh clone, every worker and the first server processes the tests
-    start would each compile the same kernels at the same time, on the same few cores.
-    xdist starts its workers in its own (trylast) ``pytest_sessionstart``, after this one.
+    start would each compile the same kernels at the same time, on the same few cores. The
+    workers (started by xdist's own, trylast, ``pytest_sessionstart``, after this one)
+    inherit `KERNELS_READY`, and each waits for it before its first test that needs the
+    kernels (`_kernels_compiled`); the tests of `NO_KERNEL_WAIT` run meanwhile.
     """
     config = session.config
     if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
         return  # an xdist worker, or no workers
-    seconds = warm_up_kernels()
-    reporter = config.pluginmanager.get_plugin("terminalreporter")
-    if reporter is not None and seconds > 5.0:  # it compiled (a cached load takes about a second)
-        reporter.write_line(f"simulator kernels compiled in {seconds:.0f} s, before the workers started")
+    done = Path(tempfile.mkdtemp(prefix="swarmnav-warm-up-")) / "done"
+    os.environ[KERNELS_READY] = str(done)
+    config.stash[_WARM_UP] = subprocess.Popen([sys.executable, "-c", _WARM_UP_CODE, str(done)])
+
+
+def pytest_sessionfinish(session: pytest.Session) -> None:
+    """Report how long the warm-up compiled (a cached load takes about a second)."""
+    process = session.config.stash.get(_WARM_UP, None)
+    if process is None:
+        return
+    process.wait()
+    done = Path(os.environ[KERNELS_READY])
+    seconds = float(done.read_text()) if done.exists() else -1.0
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None and (seconds > 5.0 or seconds < 0):
+        said = f"compiled in {seconds:.0f} s" if seconds >= 0 else "warm-up FAILED (each test compiled)"
+        reporter.write_line(f"simulator kernels {said}, beside the first tests")
+
+
+_kernels_waited = False
+
+
+@pytest.fixture(autouse=True)
+def _kernels_compiled(request: pytest.FixtureRequest) -> None:
+    """In an xdist worker, wait once for the controller's warm-up (`pytest_sessionstart`)."""
+    global _kernels_waited
+    done = os.environ.get(KERNELS_READY)
+    if _kernels_waited or done is None or request.node.nodeid.startswith(NO_KERNEL_WAIT):
+        return
+    deadline = time.monotonic() + STARTUP_TIMEOUT_S * 2
+    while not Path(done).exists() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    _kernels_waited = True
 
 
 @pytest.fixture(scope="session")
