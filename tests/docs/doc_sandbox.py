@@ -49,7 +49,7 @@ SET_OPTIONS: dict[str, dict[str, str]] = {
     "tensorboard": {"--port": "0"},
     "swarmnav-train": TINY_TRAINING,
     "swarmnav-eval": {"--trials": "1", "--max-steps": "50"},  # the protocol, a few steps of it
-    "swarmnav-tables": {"--trials": "1", "--max-steps": "50"},
+    "swarmnav-tables": {"--trials": "1", "--max-steps": "50", "--scenario": "basic"},  # one table
     "swarmnav-bench sim": {"--seconds": "0.2"},  # timings: the figures are not checked
     "swarmnav-bench grpc": {"--seconds": "0.2"},
     "swarmnav-bench load": {"--seconds": "0.5", "--baseline-seconds": "0.5", "--clients": "2"},

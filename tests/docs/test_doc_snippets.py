@@ -223,7 +223,7 @@ def test_adapt_changes_only_ports_and_sizes() -> None:
         ".venv/bin/swarmnav-server --host 0.0.0.0 --port 0"
     )
     assert adapt("swarmnav-tables --trials 20000 --json x.json  # a comment", 1) == (
-        "swarmnav-tables --trials 1 --json x.json --max-steps 50"
+        "swarmnav-tables --trials 1 --json x.json --max-steps 50 --scenario basic"
     )
     assert adapt("swarmnav-bench load --clients 16 --seconds 30", 1) == (
         "swarmnav-bench load --clients 2 --seconds 0.5 --baseline-seconds 0.5"
