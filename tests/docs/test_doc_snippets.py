@@ -144,6 +144,9 @@ CATALOGUE: dict[tuple[str, str], Check] = {
         skip=(("swarmnav-train-bench", TRAIN_BENCH),)
     ),
     ("docs/benchmarks.md", "$ swarmnav-train-bench model --config configs/basic.yaml"): NotRun(TRAIN_BENCH),
+    ("docs/benchmarks.md", "$ ROUNDS=6 SECONDS_PER_RUN=3 scripts/bench_sim_compare.sh 4f"): NotRun(
+        "a recorded A/B run: the script checks out and compiles two trees (minutes)"
+    ),
     ("docs/benchmarks.md", "git clone -b BRANCH REPO /tmp/clone && cd /tmp/clone"): NotRun(
         "times the whole suite from a fresh clone, this test in it (CI runs the same make test)"
     ),
