@@ -1,5 +1,5 @@
 """The README and docs/: the README stays short, its index lists every docs page, and every
-relative link (and #anchor) in them resolves. Their code blocks run in tests/docs/."""
+relative link (and #anchor) in them resolves. Their code blocks run in test_doc_snippets.py."""
 
 from __future__ import annotations
 
@@ -7,24 +7,19 @@ import re
 from pathlib import Path
 
 import pytest
+from doc_blocks import BLOCK, PAGES, REPO
 
-REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
 DOCS = REPO / "docs"
 MAX_README_LINES = 300
 
-FENCE = re.compile(r"^```.*?^```", re.MULTILINE | re.DOTALL)
 HEADING = re.compile(r"^#{1,6} +(.+?) *#*$", re.MULTILINE)
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
 
 
-def _pages() -> list[Path]:
-    return [README, *sorted(DOCS.glob("*.md"))]
-
-
 def _prose(path: Path) -> str:
     """The file without its fenced code blocks (a `# comment` in bash is no heading)."""
-    return FENCE.sub("", path.read_text(encoding="utf-8"))
+    return BLOCK.sub("", path.read_text(encoding="utf-8"))
 
 
 def github_slug(heading: str) -> str:
@@ -69,7 +64,7 @@ def test_readme_index_lists_every_docs_page() -> None:
     assert not missing, f"README.md's Documentation index misses {missing}"
 
 
-@pytest.mark.parametrize("page", _pages(), ids=lambda p: str(p.relative_to(REPO)))
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(REPO)))
 def test_every_relative_link_resolves(page: Path) -> None:
     broken = []
     for target in relative_links(page):
