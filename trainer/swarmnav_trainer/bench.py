@@ -20,7 +20,7 @@ from .config import TrainConfig
 from .model import ActorCritic
 from .ppo import Batch, ppo_update
 from .reporting import PROGRESS_NAME, read_progress
-from .threads import choose_threads
+from .threads import choose_threads, torch_threads
 from .train import make_state, train
 
 
@@ -100,13 +100,9 @@ def measure_model(
     update's fastest call is kept too. The threads are the trainer's: ``run.torch_threads``,
     or with 0 one per idle core (`threads.choose_threads`); torch's count is restored after.
     """
-    previous = torch.get_num_threads()
     pick = choose_threads(config.run.torch_threads, threads_source)
-    torch.set_num_threads(pick.threads)
-    try:
+    with torch_threads(pick.threads):
         result = _measure_model(copy.deepcopy(config), repeats, act_rows)
-    finally:
-        torch.set_num_threads(previous)
     return {**result, "threads_picked_by": pick.reason}
 
 
@@ -130,11 +126,8 @@ def _measure_model(config: TrainConfig, repeats: int, act_rows: int | None) -> d
 
     act_s = statistics.median(_timings(act, repeats * 100))
     threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    with torch_threads(1):
         act_one_s = statistics.median(_timings(act, repeats * 100))
-    finally:
-        torch.set_num_threads(threads)
     return {
         "threads": threads,
         "matmul_shape": [batch_rows, hidden, hidden],

@@ -10,9 +10,11 @@ starts and takes one thread per core of its CPU affinity that was busy less than
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -114,3 +116,16 @@ def choose_threads(configured: int, source: str = "run.torch_threads") -> Thread
     if configured:
         return ThreadPick(configured, f"set by {source}")
     return sample_and_pick(torch_default_threads())
+
+
+@contextlib.contextmanager
+def torch_threads(count: int) -> Iterator[None]:
+    """torch's intra-op threads set to ``count`` inside the block, restored after it."""
+    import torch
+
+    previous = torch.get_num_threads()
+    torch.set_num_threads(count)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)

@@ -37,7 +37,7 @@ from .model import ActorCritic
 from .ppo import ppo_update
 from .reporting import Reporter, clock, trial_metrics
 from .rollout import Collector, CollectStats, Rollout, StepError
-from .threads import choose_threads
+from .threads import choose_threads, torch_threads
 from .validation import EDP, SCORE, Validator, is_better
 from .worlds import trained_world_config, world_overrides
 
@@ -455,16 +455,13 @@ def train(
         remove_partial_writes(run_dir / name)
     payload = read_checkpoint(run_dir / CHECKPOINT_NAME) if resume else None
     (run_dir / CONFIG_NAME).write_text(dump_yaml(config), encoding="utf-8")
-    previous_threads = torch.get_num_threads()
     pick = choose_threads(config.run.torch_threads)  # before the local server starts: it is not "other work"
     log(f"{pick.threads} torch thread(s) ({pick.reason})")
-    torch.set_num_threads(pick.threads)
-    try:
-        with open_sessions(config, addresses, client_settings) as (clients, local_server):
-            loop = TrainingLoop(config, clients, run_dir, payload, progress, validator, local_server)
-            loop.run(max_updates, should_stop)
-    finally:
-        torch.set_num_threads(previous_threads)
+    with torch_threads(pick.threads), open_sessions(config, addresses, client_settings) as (
+        clients, local_server,
+    ):  # fmt: skip
+        loop = TrainingLoop(config, clients, run_dir, payload, progress, validator, local_server)
+        loop.run(max_updates, should_stop)
     state = loop.state
     return TrainResult(
         state.update,
