@@ -44,6 +44,7 @@ def test_builtin_scenarios_load_with_the_paper_values() -> None:
         "four_wall",
         "group_swap",  # likewise
         "pillars",  # likewise
+        "procedural",  # a new map at every reset, for training
         "random_obstacle",
     ]
     counts = {name: s.agent_count for name, s in found.items()}
@@ -55,9 +56,11 @@ def test_builtin_scenarios_load_with_the_paper_values() -> None:
         "four_wall": 30,
         "group_swap": 30,
         "pillars": 80,
+        "procedural": 40,
         "random_obstacle": 80,
     }
-    assert all(s.arena_size == 200.0 for s in found.values())
+    assert all(s.arena_size == 200.0 for name, s in found.items() if name != "procedural")
+    assert found["procedural"].arena_size == 120.0 and found["procedural"].procedural is not None
     assert isinstance(found["basic"].spawn, UniformSpawn)
     assert isinstance(found["cross_road"].spawn, OppositeEdgesSpawn)
     assert isinstance(found["random_obstacle"].spawn, OppositeEdgesSpawn)

@@ -24,6 +24,7 @@ from shapely.geometry.base import BaseGeometry
 
 from .config import MAX_LENGTH, WorldConfig
 from .layout import Layout
+from .procedural import KINDS, Procedural, draw_units, flatten, spec_problem
 
 Rect = tuple[float, float, float, float]  # xmin, ymin, xmax, ymax
 Vertices = tuple[tuple[float, float], ...]  # a simple polygon, counter-clockwise, not closed
@@ -41,6 +42,8 @@ MAX_RANDOM_OBSTACLES = 1_000
 MAX_LIST = 100  # groups, keep_clear regions
 MAX_DESCRIPTION = 10_000
 MAX_RANDOM_DRAWS = 5_000  # rectangle draws per layout before giving up
+MAX_PROCEDURAL_DRAWS = 20  # procedural maps drawn per layout before giving up
+MAX_KIND_WEIGHT = 1e6
 
 _NAME = re.compile(r"[A-Za-z0-9_.-]{1,64}")
 _KEY = re.compile(r"\w{1,64}")
@@ -137,6 +140,7 @@ class Scenario:
     obstacles: tuple[Vertices, ...] = ()
     random_obstacles: RandomObstacles | None = None
     spawn: SpawnSpec = UniformSpawn()
+    procedural: Procedural | None = None
 
     def __post_init__(self) -> None:
         self._validate()
@@ -150,6 +154,11 @@ class Scenario:
         h = self.half_size
         return (-h, -h, h, h)
 
+    @property
+    def redraws_layout(self) -> bool:
+        """Whether each reset draws a new layout per world (random obstacles or a procedural map)."""
+        return self.random_obstacles is not None or self.procedural is not None
+
     def with_arena_size(self, size: float) -> Scenario:
         """The same scenario in an arena of side `size`; "whole arena" regions follow it."""
         size = _Reader(self.source).number(size, "arena.size", positive=True, most=MAX_ARENA_SIZE)
@@ -160,7 +169,7 @@ class Scenario:
         return Layout(self.half_size, tuple(np.array(v, dtype=np.float64) for v in self.obstacles))
 
     def layout(self, rng: np.random.Generator, config: WorldConfig, agent_count: int | None = None) -> Layout:
-        """The fixed obstacles plus this reset's random rectangles.
+        """The fixed obstacles plus this reset's random rectangles, or its procedural map.
 
         Rectangles overlapping a ``keep_clear`` region, or leaving a spawn or goal region
         without room for `agent_count` agents (default: the scenario's), are redrawn.
@@ -169,6 +178,8 @@ class Scenario:
         n = self.agent_count if agent_count is None else agent_count
         guard = _RoomGuard(self, fixed, config, n)
         guard.raise_problem()
+        if self.procedural is not None:
+            return self._procedural_layout(rng, config, n)
         spec = self.random_obstacles
         if spec is None or spec.count == 0:
             return fixed
@@ -179,10 +190,13 @@ class Scenario:
             w, d = rng.uniform(low, high, size=2)
             cx, cy = rng.uniform([-h + w / 2, -h + d / 2], [h - w / 2, h - d / 2])
             rect = (cx - w / 2, cy - d / 2, cx + w / 2, cy + d / 2)
-            if _overlapping(rect, keep).any() or not guard.admit(rect):
+            if _overlapping(rect, keep).any():
                 continue
             x0, y0, x1, y1 = rect
-            rects.append(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=np.float64))
+            vertices = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=np.float64)
+            if not guard.admit([vertices]):
+                continue
+            rects.append(vertices)
             if len(rects) == spec.count:
                 return Layout(h, fixed.obstacles + tuple(rects))
         raise _error(
@@ -190,6 +204,28 @@ class Scenario:
             "random_obstacles.count",
             f"placed only {len(rects)} of {spec.count} rectangles clear of keep_clear and of "
             f"the spawn and goal regions in {MAX_RANDOM_DRAWS} draws",
+        )
+
+    def _procedural_layout(self, rng: np.random.Generator, config: WorldConfig, n: int) -> Layout:
+        """A procedural map whose free space is one piece and leaves room for `n` agents.
+
+        Units (a room or corridor cell, a wall, a pillar) are offered to the fit rule in a
+        random order and dropped whole when they would leave a room too crowded.
+        """
+        assert self.procedural is not None
+        problem = spec_problem(self.procedural, self.arena_size, config)
+        if problem is not None:
+            raise self._fail(*problem)
+        fixed, clearance = self.fixed_layout(), spawn_clearance(config)
+        for _ in range(MAX_PROCEDURAL_DRAWS):
+            units = draw_units(self.procedural, rng, self.half_size)
+            guard = _RoomGuard(self, fixed, config, n)
+            kept = [units[i] for i in rng.permutation(len(units)).tolist() if guard.admit(units[i])]
+            layout = Layout(self.half_size, fixed.obstacles + flatten(kept))
+            if _pieces(clear_space(layout, clearance)) <= 1:
+                return layout
+        raise self._fail(
+            "procedural", f"no map in {MAX_PROCEDURAL_DRAWS} draws left the free space in one piece"
         )
 
     def group_counts(self, agent_count: int) -> tuple[int, ...]:
@@ -252,6 +288,13 @@ class Scenario:
             raise fail("random_obstacles.size", f"longer than the arena side {self.arena_size:g}")
         if isinstance(self.spawn, OppositeEdgesSpawn) and self.spawn.depth > h:
             raise fail("spawn.depth", f"deeper than half the arena ({h:g})")
+        if self.procedural is not None:
+            for other in ("obstacles", "random_obstacles"):
+                if getattr(self, other):
+                    raise fail("procedural", f"cannot be combined with {other}")
+            problem = spec_problem(self.procedural, self.arena_size, WorldConfig())
+            if problem is not None:
+                raise fail(*problem)
         self.check_fit(self.fixed_layout(), WorldConfig(), self.agent_count)
 
     def _regions(self) -> list[tuple[str, Rect]]:
@@ -290,6 +333,11 @@ def clear_space(layout: Layout, clearance: float) -> BaseGeometry:
     if not layout.obstacles:
         return inner
     return inner.difference(shapely.union_all(_grow(layout.obstacles, clearance)))
+
+
+def _pieces(area: BaseGeometry) -> int:
+    """How many polygons of positive area make up `area`."""
+    return sum(1 for p in shapely.get_parts(area) if p.geom_type == "Polygon" and p.area > _EPS)
 
 
 def _grow(polygons: Sequence[Any], clearance: float) -> np.ndarray:
@@ -341,10 +389,11 @@ class _RoomGuard:
         if problem is not None:
             raise _error(self._scenario.source, *problem)
 
-    def admit(self, rect: Rect) -> bool:
-        """Take the obstacle `rect` into account, unless it would make a room infeasible."""
-        x0, y0, x1, y1 = rect
-        grown = _grow([((x0, y0), (x1, y0), (x1, y1), (x0, y1))], self._clearance)[0]
+    def admit(self, polygons: Sequence[Any]) -> bool:
+        """Take the obstacles `polygons` (vertex arrays) into account together, unless
+        they would make a room infeasible."""
+        parts = _grow(polygons, self._clearance)
+        grown = parts[0] if len(parts) == 1 else shapely.union_all(parts)
         if self._ring is not None and grown.intersects(self._ring):
             return False
         near = [self._grown[i] for i in np.flatnonzero(_overlapping(grown.bounds, self._bounds))]
@@ -567,7 +616,9 @@ class _Reader:
         return tuple(points if shape.exterior.is_ccw else points[::-1])
 
     def scenario(self, data: Any) -> Scenario:
-        known = ("name", "description", "arena", "agents", "obstacles", "random_obstacles", "spawn")
+        known = (
+            "name", "description", "arena", "agents", "obstacles", "random_obstacles", "spawn", "procedural",
+        )  # fmt: skip
         top = self.mapping(data, "", known)
         if "name" not in top:
             raise self.fail("name", "missing")
@@ -586,6 +637,7 @@ class _Reader:
             obstacles=self.obstacles(top.get("obstacles", [])),
             random_obstacles=self.random(top["random_obstacles"]) if "random_obstacles" in top else None,
             spawn=self.spawn(top.get("spawn", {"kind": "uniform"})),
+            procedural=self.procedural(top["procedural"]) if "procedural" in top else None,
         )
 
     def obstacles(self, value: Any) -> tuple[Vertices, ...]:
@@ -608,19 +660,54 @@ class _Reader:
         for key in ("count", "size"):
             if key not in spec:
                 raise self.fail(f"{path}.{key}", "missing")
-        low, high = self.sequence(spec["size"], f"{path}.size", 2, 2)
-        size = (
-            self.number(low, f"{path}.size[0]", positive=True),
-            self.number(high, f"{path}.size[1]", positive=True),
-        )
-        if size[0] > size[1]:
-            raise self.fail(f"{path}.size", "must be [min, max] with min <= max")
+        size = self.span(spec["size"], f"{path}.size")
         keep = self.sequence(spec.get("keep_clear", []), f"{path}.keep_clear", MAX_LIST)
         return RandomObstacles(
             count=self.integer(spec["count"], f"{path}.count", 0, MAX_RANDOM_OBSTACLES),
             size=size,
             keep_clear=tuple(self.rect(r, f"{path}.keep_clear[{i}]") for i, r in enumerate(keep)),
         )
+
+    def span(
+        self, value: Any, path: str, *, positive: bool = True, most: float = math.inf
+    ) -> tuple[float, float]:
+        """``[min, max]`` of two numbers (> 0 when `positive`, else >= 0; at most `most`)."""
+        low, high = self.sequence(value, path, 2, 2)
+        found = (
+            self.number(low, f"{path}[0]", positive=positive, most=most),
+            self.number(high, f"{path}[1]", positive=positive, most=most),
+        )
+        if found[0] < 0:
+            raise self.fail(f"{path}[0]", f"must be >= 0, got {found[0]:g}")
+        if found[0] > found[1]:
+            raise self.fail(path, "must be [min, max] with min <= max")
+        return found
+
+    def procedural(self, value: Any) -> Procedural:
+        path, default = "procedural", Procedural()
+        spans = ("density", "cell_size", "door_width", "corridor_width", "pillar_size")
+        spec = self.mapping(value, path, ("kinds", *spans))
+        kinds = default.kinds
+        if "kinds" in spec:
+            given = self.mapping(spec["kinds"], f"{path}.kinds", KINDS)
+            kinds = tuple(
+                self.number(given.get(k, 0), f"{path}.kinds.{k}", most=MAX_KIND_WEIGHT) for k in KINDS
+            )
+            for kind, weight in zip(KINDS, kinds, strict=True):
+                if weight < 0:
+                    raise self.fail(f"{path}.kinds.{kind}", f"must be >= 0, got {weight:g}")
+            if sum(kinds) <= 0:
+                raise self.fail(f"{path}.kinds", "give at least one kind a weight > 0")
+        found = {
+            key: self.span(
+                spec.get(key, getattr(default, key)),
+                f"{path}.{key}",
+                positive=key != "density",
+                most=1.0 if key == "density" else MAX_ARENA_SIZE,
+            )
+            for key in spans
+        }
+        return Procedural(kinds=kinds, **found)
 
     def spawn(self, value: Any) -> SpawnSpec:
         if not isinstance(value, Mapping):

@@ -514,7 +514,7 @@ class World:
         self._navmeshes: list[NavMesh] = []
         self._spawners: list[Spawner] = []
         self._pools: list[CandidatePools] = []
-        shared = self.scenario.random_obstacles is None
+        shared = not self.scenario.redraws_layout
         for w in range(w_count):
             if shared and w > 0:
                 self.layouts.append(self.layouts[0])
