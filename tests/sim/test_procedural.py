@@ -138,7 +138,8 @@ def test_a_world_steps_on_procedural_maps_with_every_spawn_kind() -> None:
         {"kind": "circle", "radius": 20},
     ]
     for spawn in spawns:
-        world = World(parse_scenario({**tiny(), "spawn": spawn}), CONFIG, agent_count=6, world_count=2, seed=1)
+        scenario = parse_scenario({**tiny(), "spawn": spawn})
+        world = World(scenario, CONFIG, agent_count=6, world_count=2, seed=1)
         batch = world.reset()
         for _ in range(30):
             batch = world.step(np.zeros(len(batch.decision_agents), dtype=np.int64))
