@@ -94,7 +94,7 @@ def spec_problem(spec: Procedural, arena_size: float, config: WorldConfig) -> tu
     inside = arena_size - spec.lane
     if spec.cell_size[1] > inside:
         return "procedural.cell_size", f"larger than the arena inside its border lane ({inside:g})"
-    if spec.pillar_size[1] > spec.cell_size[0] - 2.0 * spec.lane:
+    if spec.pillar_size[1] > spec.cell_size[0] - spec.lane:
         return "procedural.pillar_size", "larger than the smallest cell's inside"
     return None
 
