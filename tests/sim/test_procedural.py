@@ -193,3 +193,38 @@ def test_a_world_whose_agents_need_wider_doors_is_refused() -> None:
     wider = WorldConfig(nav_margin=1.0)  # floor 6
     with pytest.raises(ScenarioError, match=r"^<inline>: procedural\.door_width: .*no room for an agent"):
         World(scenario, wider, agent_count=4).reset()
+
+
+GARBAGE = st.lists(st.one_of(st.floats(-5, 100), st.integers(-5, 100), st.booleans(), st.none()), max_size=3)
+
+
+def span(low: float, high: float) -> st.SearchStrategy[Any]:
+    """Mostly sorted pairs in [low, high] (many valid), sometimes anything."""
+    pairs = st.lists(st.floats(low, high), min_size=2, max_size=2).map(sorted)
+    return st.one_of(pairs, pairs, pairs, GARBAGE)
+
+
+FIELDS = {
+    "kinds": st.one_of(
+        st.dictionaries(st.sampled_from(KINDS), st.integers(0, 3), min_size=2),
+        st.dictionaries(st.sampled_from([*KINDS, "caves"]), st.one_of(st.integers(-1, 3), st.floats())),
+    ),
+    "density": span(0.0, 1.0),
+    "cell_size": span(20.0, 60.0),
+    "door_width": span(3.0, 9.0),
+    "corridor_width": span(4.0, 16.0),
+    "pillar_size": span(0.5, 20.0),
+}
+
+
+@settings(max_examples=60, deadline=None)
+@given(change=st.fixed_dictionaries({}, optional=FIELDS), seed=st.integers(0, 1000))
+def test_any_procedural_mapping_is_refused_naming_a_field_or_draws_good_maps(
+    change: dict[str, Any], seed: int
+) -> None:
+    try:
+        scenario = parse_scenario(tiny(**change))
+    except ScenarioError as error:
+        assert str(error).startswith("<inline>: procedural"), str(error)
+        return
+    check_layout(scenario, seed, 8)
