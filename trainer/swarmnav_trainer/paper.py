@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from swarmnav_server.sim.metrics import summarize
 from swarmnav_server.sim.scenario import resolve_scenario
 
 from .policies import LoadedPolicy, evaluate_policy
@@ -71,12 +72,37 @@ for _scenario, _n, _method, *_figures in PAPER_ROWS:
 
 
 def measure(policy: LoadedPolicy, scenario: str, agents: int, trials: int, seed: int, max_steps: int) -> dict:
+    """The row of ``policy`` at N = ``agents``: steps run, trials counted, the paper's figures."""
+    return measure_with_first(policy, scenario, agents, trials, trials, seed, max_steps)[0]
+
+
+def measure_with_first(
+    policy: LoadedPolicy, scenario: str, agents: int, trials: int, first: int, seed: int, max_steps: int
+) -> tuple[dict, dict]:
+    """`measure`'s row for ``trials`` trials, and the row of its first ``first`` trials (at most
+    ``trials``): what a run of ``first`` trials gives, since trials are counted in the order
+    they end; its ``steps`` is None (the run went on past them)."""
     result = evaluate_policy(policy, resolve_scenario(scenario), agents, trials, 1, seed, max_steps)
-    return {"steps": result.steps, **result.summary.as_dict()}
+    row = {"steps": result.steps, **result.summary.as_dict()}
+    if first >= trials:
+        return row, row
+    return row, {"steps": None, **summarize(result.trials[:first]).as_dict()}
 
 
 def _cell(value: float | None, digits: int = 3) -> str:
     return "–" if value is None or value != value else f"{value:.{digits}f}"
+
+
+TABLE_HEADER = (
+    "| N | method | success | EDP mean / std | collision | timeout | trials |",
+    "|---:|---|---:|---:|---:|---:|---:|",
+)
+
+
+def paper_line(n: int, method: str, row: PaperRow) -> str:
+    """The table row of the paper's ``method`` at N = ``n``."""
+    edp = f"{row.edp_mean:.3f} / {_cell(row.edp_std)}"
+    return f"| {n} | paper: {method} | {row.success:.3f} | {edp} | {row.collision:.3f} | | |"
 
 
 def markdown(scenario: str, measured: dict[str, dict[int, dict]]) -> str:
@@ -86,15 +112,11 @@ def markdown(scenario: str, measured: dict[str, dict[int, dict]]) -> str:
 
 def markdown_table(scenario: str, measured: dict[str, dict[int, dict]]) -> str:
     """The table alone: per N, the paper's rows then ``measured``'s, in its order."""
-    lines = [
-        "| N | method | success | EDP mean / std | collision | timeout | trials |",
-        "|---:|---|---:|---:|---:|---:|---:|",
-    ]
+    lines = list(TABLE_HEADER)
     counts = sorted({n for (name, n) in PAPER if name == scenario})
     for n in counts:
         for method, row in PAPER[(scenario, n)].items():
-            edp = f"{row.edp_mean:.3f} / {_cell(row.edp_std)}"
-            lines.append(f"| {n} | paper: {method} | {row.success:.3f} | {edp} | {row.collision:.3f} | | |")
+            lines.append(paper_line(n, method, row))
         for name, by_n in measured.items():
             r = by_n[n]
             edp = f"{_cell(r['edp_mean'])} / {_cell(r['edp_std'])}"
