@@ -1,5 +1,7 @@
 """docs/results.md's tables and README.md's headline table, generated from docs/tables-*.json
-(the files ``swarmnav-tables --json`` wrote).
+(the files ``swarmnav-tables --json`` wrote) and docs/seeds-*.json (``swarmnav-tables
+--seed-set --json``: a config's run seeds, rendered after the tables as mean ± std and each
+seed's row).
 
 ``python -m swarmnav_trainer.results_doc docs/results.md README.md`` rewrites the block
 between each file's markers (`TABLES_BEGIN` / `TABLES_END`, `HEADLINE_BEGIN` /
@@ -16,6 +18,7 @@ from pathlib import Path
 
 from .markdown_blocks import replace_block
 from .paper import PAPER, markdown_table
+from .seed_sets import read_set, set_markdown
 
 TABLES_BEGIN = "<!-- results-tables:begin -->"
 TABLES_END = "<!-- results-tables:end -->"
@@ -39,6 +42,8 @@ TABLE_FILES = (
     "tables-pure-rl-circle-temperature-0.1.json",
 )
 LAST_ROWS = ("navigate",)
+#: The seed sets' JSON files, rendered after the tables in the order of their names.
+SEED_SETS = "seeds-*.json"
 #: README's columns: heading → (file, row) of the measured figures.
 HEADLINE = {
     "hybrid": ("tables-hybrid-navigate.json", "hybrid"),
@@ -97,9 +102,13 @@ def scenarios() -> list[str]:
 
 
 def tables_markdown(docs: Path = DOCS) -> str:
-    """One table per scenario: the paper's rows, then every measured row."""
+    """One table per scenario: the paper's rows, then every measured row; then each seed set's."""
     rows = table_rows(docs)
-    return "\n\n".join(f"### {s}\n\n{markdown_table(s, rows.get(s, {}))}" for s in scenarios())
+    tables = [f"### {s}\n\n{markdown_table(s, rows.get(s, {}))}" for s in scenarios()]
+    for path in sorted(docs.glob(SEED_SETS)):
+        document = read_set(path)
+        tables.append(f"### Run seeds: {document['seed_set']} (`{path.name}`)\n\n{set_markdown(document)}")
+    return "\n\n".join(tables)
 
 
 def _cell(figures: dict) -> str:
