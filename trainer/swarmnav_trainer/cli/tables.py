@@ -188,15 +188,15 @@ def seed_set_main(args: argparse.Namespace) -> int:
     for scenario, counts in tables(args):
         by_n = document["tables"][scenario] = {}
         for n in counts:
-            seeds, row = [], {}
+            seeds, committed_row = [], {}
             for i, policy in enumerate(policies):
                 trials = committed_trials if i == committed else args.trials
                 protocol = (args.trials, args.seed, args.max_steps)
                 full, first = measure_with_first(policy, scenario, n, trials, *protocol)
                 seeds.append(first)
                 if i == committed:
-                    row["committed"] = full
-            by_n[str(n)] = {**aggregate(seeds), "seeds": seeds, **row}
+                    committed_row["committed"] = full
+            by_n[str(n)] = {**aggregate(seeds), "seeds": seeds, **committed_row}
         print(f"**{scenario}**\n\n{set_table(document, scenario)}", end="\n\n", flush=True)
     print(target_summary(document))
     write_json(args, document)
