@@ -46,6 +46,17 @@ class EnvConfig:
 
     scenario: str = setting("basic", "the training scenario: a name the servers know (scenarios/NAME.yaml)")
     agents: int = setting(80, "agents per world (N)")
+    mixture: dict[str, Any] = setting(
+        doc="train on several scenarios: name → {weight: W, agents: N or [LO, HI]}; at every reset "
+        "each session draws one (by weight) and its N (uniform in LO..HI), its worlds sharing them; "
+        "set, env.scenario and env.agents stay at their defaults (empty = env.scenario, env.agents)",
+        factory=dict,
+    )
+    reset_every: int = setting(
+        0,
+        "updates between session resets, which start new trials (and mixture draws); 0 = at "
+        "checkpoints only (sessions are reset at every checkpoint either way)",
+    )
     worlds: int = setting(1, "worlds per session (W)")
     arena_size: float = setting(0.0, "side of the square arena; 0 = the scenario's")
     sessions: int = setting(
@@ -302,7 +313,73 @@ def validate(config: TrainConfig) -> None:
         raise ConfigError(f"ppo.batch_size: must be <= ppo.buffer_size ({buffer}), got {batch}")
     if config.run.seed < 0 or config.run.torch_threads < 0:
         raise ConfigError("run.seed and run.torch_threads: must be >= 0")
+    if config.env.reset_every < 0:
+        raise ConfigError(f"env.reset_every: must be >= 0, got {config.env.reset_every!r}")
+    validate_mixture(config.env)
     validate_validation(config.validation)
+
+
+MAX_AGENTS = 10_000  # N of one world, as validation.scenarios allows
+
+
+@dataclass(frozen=True)
+class MixtureEntry:
+    """One scenario of ``env.mixture``: its weight and its range of N (both ends included)."""
+
+    scenario: str
+    weight: float
+    agents: tuple[int, int]
+
+
+def mixture_entries(env: EnvConfig) -> list[MixtureEntry]:
+    """``env.mixture`` checked and in order; empty when not used.
+
+    Raises:
+        ConfigError: naming the entry and key that is wrong.
+    """
+    entries = []
+    for name, spec in env.mixture.items():
+        if not isinstance(name, str) or not name:
+            raise ConfigError(f"env.mixture: keys are scenario names, got {_show(name)}")
+        where = f"env.mixture.{name}"
+        if not isinstance(spec, dict):
+            expected = "a mapping {weight: W, agents: N or [LO, HI]}"
+            raise ConfigError(f"{where}: expected {expected}, got {_show(spec)}")
+        unknown = sorted(set(spec) - {"weight", "agents"}, key=repr)
+        if unknown:
+            raise ConfigError(f"{where}.{unknown[0]}: unknown key (known: weight, agents)")
+        if "agents" not in spec:
+            raise ConfigError(f"{where}.agents: missing (N, or [LO, HI] to draw N from)")
+        weight = _coerce(spec.get("weight", 1.0), float, f"{where}.weight")
+        if not weight > 0.0:
+            raise ConfigError(f"{where}.weight: must be > 0, got {weight!r}")
+        entries.append(MixtureEntry(name, weight, _agent_range(spec["agents"], f"{where}.agents")))
+    return entries
+
+
+def _agent_range(value: Any, where: str) -> tuple[int, int]:
+    """N or [LO, HI] as (LO, HI), each in 1..MAX_AGENTS and LO <= HI."""
+    bounds = value if isinstance(value, list) else [value]
+    if len(bounds) not in (1, 2) or not all(isinstance(b, int) and not isinstance(b, bool) for b in bounds):
+        raise ConfigError(f"{where}: expected an integer N or a list [LO, HI], got {_show(value)}")
+    low, high = bounds[0], bounds[-1]
+    if not 1 <= low <= high <= MAX_AGENTS:
+        raise ConfigError(f"{where}: N must be in 1..{MAX_AGENTS} (LO <= HI), got {_show(value)}")
+    return low, high
+
+
+def validate_mixture(env: EnvConfig) -> None:
+    """The mixture's entries; with one, env.scenario and env.agents must be left at their defaults."""
+    if not mixture_entries(env):
+        return
+    defaults = {f.name: f.default for f in dataclasses.fields(EnvConfig)}
+    for key in ("scenario", "agents"):
+        value = getattr(env, key)
+        if value != defaults[key]:
+            raise ConfigError(
+                f"env.{key}: the mixture names the scenarios and their N: leave env.{key} at its "
+                f"default ({defaults[key]!r}) when env.mixture is set, got {_show(value)}"
+            )
 
 
 def validate_validation(validation: ValidationConfig) -> None:

@@ -52,6 +52,10 @@ class Rollout:
     def steps(self) -> int:
         return self.actions.shape[0]
 
+    @property
+    def slots(self) -> int:
+        return self.actions.shape[1]
+
     def batch(self, advantages: np.ndarray, returns: np.ndarray) -> Batch:
         """Flatten [T, S] into rows for the PPO update."""
         rows = self.actions.size
@@ -107,6 +111,7 @@ class CollectStats:
     """What the environments reported during one collection."""
 
     trials: list[np.ndarray] = field(default_factory=list)  # swarmnav.TRIAL_DTYPE records
+    trial_sessions: list[int] = field(default_factory=list)  # the session each of ``trials`` ended in
     trial_returns: list[np.ndarray] = field(default_factory=list)  # undiscounted reward of each ended trial
     reward_sum: float = 0.0
     agent_steps: int = 0
@@ -138,25 +143,34 @@ class Collector:
         self.model = model
         self.gamma = gamma
         self.generator = generator
-        decisions = [client.get_steps()[0] for client in self.clients]
-        sizes = [len(d) for d in decisions]
-        starts = np.cumsum([0, *sizes[:-1]]).tolist()
-        self._slices = [slice(start, start + size) for start, size in zip(starts, sizes, strict=True)]
-        self.slot_count = sum(sizes)
-        observation_size = decisions[0].obs.shape[1]
-        self._stacks = [ObservationStack(size, observation_size, frame_stack) for size in sizes]
-        self.input_size = self._stacks[0].size
-        self._returns = np.zeros(self.slot_count, np.float32)  # reward of each slot's trial so far
+        self.frame_stack = frame_stack
+        self.observation_size = self.clients[0].get_steps()[0].obs.shape[1]
         self.reset_state()
 
     def reset_state(self) -> None:
-        """Take each session's current steps as the start (after a Reset)."""
+        """Take each session's current steps as the start (after a Reset).
+
+        A session's agent count may differ from before the Reset (a mixture draws N): the
+        slots are laid out afresh, and `slot_count` is the new total.
+        """
         self._decisions = [client.get_steps()[0] for client in self.clients]
+        for client, decision in zip(self.clients, self._decisions, strict=True):
+            if decision.obs.shape[1] != self.observation_size:
+                got, expected = decision.obs.shape[1], self.observation_size
+                raise ValueError(
+                    f"session {client.session_id}: observations of {got} values, the policy's of {expected}"
+                )
+        sizes = [len(d) for d in self._decisions]
+        starts = np.cumsum([0, *sizes[:-1]]).tolist()
+        self._slices = [slice(start, start + size) for start, size in zip(starts, sizes, strict=True)]
+        self.slot_count = sum(sizes)
+        self._stacks = [ObservationStack(size, self.observation_size, self.frame_stack) for size in sizes]
+        self.input_size = self._stacks[0].size
+        self._returns = np.zeros(self.slot_count, np.float32)  # reward of each slot's trial so far
         self._inputs = []
         for stack, decision in zip(self._stacks, self._decisions, strict=True):
             stack.restart(decision.obs)
             self._inputs.append(stack.current())
-        self._returns[:] = 0.0
 
     def collect(self, rollout: Rollout) -> CollectStats:
         """Fill ``rollout`` with ``rollout.steps`` steps of every session.
@@ -213,6 +227,7 @@ class Collector:
         self._count(sl, decision, terminal, terminal_rows, stats)
         if len(client.trials):
             stats.trials.append(np.array(client.trials))
+            stats.trial_sessions.append(index)
 
     def _count(
         self,

@@ -33,6 +33,7 @@ from .advantages import gae
 from .checkpoint import TrainState, read_checkpoint, remove_partial_writes, restore_state, save_checkpoint
 from .config import TrainConfig, dump_yaml
 from .local_server import LocalServer
+from .mixture import Draw, ScenarioWindow, check_scenarios, draw
 from .model import ActorCritic
 from .ppo import ppo_update
 from .reporting import Reporter, clock, trial_metrics
@@ -89,10 +90,11 @@ def session_seed(run_seed: int, update: int, session: int, faults: int = 0) -> i
     return (run_seed * 1_000_003 + update * 7_919 + session + faults * FAULT_SEED_STRIDE) % 2**32
 
 
-def reset_session(client: Client, config: TrainConfig, seed: int) -> None:
+def reset_session(client: Client, config: TrainConfig, seed: int, scenario: Draw) -> None:
+    """Reset one session with ``scenario`` (its name and N) and ``seed``."""
     client.reset(
-        config.env.scenario,
-        agent_count=config.env.agents,
+        scenario.scenario,
+        agent_count=scenario.agents,
         world_count=config.env.worlds,
         seed=seed,
         config=world_overrides(config),
@@ -101,9 +103,12 @@ def reset_session(client: Client, config: TrainConfig, seed: int) -> None:
     )
 
 
-def reset_sessions(clients: Sequence[Client], config: TrainConfig, update: int) -> None:
-    for index, client in enumerate(clients):
-        reset_session(client, config, session_seed(config.run.seed, update, index))
+def reset_sessions(clients: Sequence[Client], config: TrainConfig, update: int) -> list[Draw]:
+    """Reset every session at ``update``; returns what each drew (`mixture.draw`)."""
+    draws = [draw(config.env, config.run.seed, update, index) for index in range(len(clients))]
+    for index, (client, scenario) in enumerate(zip(clients, draws, strict=True)):
+        reset_session(client, config, session_seed(config.run.seed, update, index), scenario)
+    return draws
 
 
 def log(message: str) -> None:
@@ -176,18 +181,19 @@ class TrainingLoop:
     ) -> None:
         self.config, self.clients, self.run_dir = config, clients, run_dir
         self.validator, self.local_server = validator, local_server
-        reset_sessions(clients, config, 0)
+        self.draws = reset_sessions(clients, config, 0)  # each session's scenario and N
         spec = clients[0].behavior_spec
         stack = config.model.frame_stack
         self.state = make_state(config, spec.observation_size * stack, spec.action_count)
         if payload is not None:
             restore_state(payload, self.state)
-            reset_sessions(clients, config, self.state.update)
+            self.draws = reset_sessions(clients, config, self.state.update)
         self.collector = Collector(clients, self.state.model, config.ppo.gamma, self.state.generator, stack)
-        slots = self.collector.slot_count
-        steps = math.ceil(config.ppo.buffer_size / slots)
-        self.rollout = Rollout.empty(steps, slots, self.collector.input_size, spec.action_count)
+        self.action_count = spec.action_count
+        self.rollout = self._fit_rollout(None)
         self.recent_trials: deque[np.ndarray] = deque(maxlen=50)  # trials of the last 50 updates
+        mixed = list(config.env.mixture)
+        self.scenario_window = ScenarioWindow(mixed, self.recent_trials.maxlen) if mixed else None
         self.recent_returns: deque[np.ndarray] = deque(maxlen=50)
         history = payload.get("progress", []) if payload is not None else []
         self.best_success_rate = payload.get("best_success_rate", -1.0) if payload is not None else -1.0
@@ -228,6 +234,8 @@ class TrainingLoop:
                     self.announce_best(time.perf_counter() - started, agent_steps - start_steps)
                 if last or self.state.update % run.checkpoint_every == 0:
                     self.checkpoint(reset=not last)
+                elif self.config.env.reset_every and self.state.update % self.config.env.reset_every == 0:
+                    self.reset_all(faults=0)
                 if last:
                     break
         except _StopRequested:  # asked to stop while a server was down: keep what is done
@@ -261,6 +269,10 @@ class TrainingLoop:
         state.agent_steps += stats.agent_steps
         self.recent_trials.append(stats.all_trials())
         self.recent_returns.append(stats.all_returns())
+        scenarios = {}
+        if self.scenario_window is not None:
+            self.scenario_window.add(stats.trials, stats.trial_sessions, [d.scenario for d in self.draws])
+            scenarios = self.scenario_window.figures()
         figures = {
             **trial_metrics(np.concatenate(self.recent_trials), np.concatenate(self.recent_returns)),
             "charts/step_reward": stats.reward_sum / max(stats.agent_steps, 1),
@@ -269,8 +281,18 @@ class TrainingLoop:
             "charts/collect_seconds": collected - tick,
             "charts/update_seconds": done - collected,
             **{f"losses/{k}": v for k, v in losses.as_dict().items()},
+            **scenarios,
         }
         return state.agent_steps, figures
+
+    def _fit_rollout(self, rollout: Rollout | None) -> Rollout:
+        """``rollout`` if it fits the sessions' slots as they are now, else a new one of
+        ``ceil(ppo.buffer_size / slots)`` steps (a mixture's draw changes the agent count)."""
+        slots = self.collector.slot_count
+        if rollout is not None and rollout.slots == slots:
+            return rollout
+        steps = math.ceil(self.config.ppo.buffer_size / slots)
+        return Rollout.empty(steps, slots, self.collector.input_size, self.action_count)
 
     def collect(self) -> CollectStats:
         """One rollout. A lost session drops the rollout in progress; once every session
@@ -297,13 +319,15 @@ class TrainingLoop:
         down ``env.reconnect_timeout_s``. ``down``: the servers lost so far, and since when.
         """
         down = {} if down is None else down
+        config, update = self.config, self.state.update
+        self.draws = [draw(config.env, config.run.seed, update, index) for index in range(len(self.clients))]
         for index, client in enumerate(self.clients):
-            seed = session_seed(self.config.run.seed, self.state.update, index, faults)
+            seed = session_seed(config.run.seed, update, index, faults)
             delay = BACKOFF_FIRST_S
             while True:
                 known = bool(client.session_id)
                 try:
-                    reset_session(client, self.config, seed)
+                    reset_session(client, config, seed, self.draws[index])
                     break
                 except SwarmnavError as error:
                     gone = error.code == _CODE.NOT_FOUND
@@ -316,6 +340,7 @@ class TrainingLoop:
         for target, since in down.items():
             log(f"{target} reconnected after {time.monotonic() - since:.1f} s")
         self.collector.reset_state()
+        self.rollout = self._fit_rollout(self.rollout)
 
     def _wait_for(self, target: str, error: SwarmnavError, down: dict[str, float], delay: float) -> None:
         """Sleep ``delay`` (less at the end of the budget) before the next attempt on ``target``."""
@@ -448,7 +473,8 @@ def train(
     ``client_settings``: token and TLS arguments of the remote servers' `Client`s (see
     `open_sessions`).
     """
-    validator = make_validator(config)  # first: a bad validation scenario changes nothing
+    check_scenarios(config.env)  # first: a bad scenario name changes nothing
+    validator = make_validator(config)  # a bad validation scenario too
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     for name in (CHECKPOINT_NAME, BEST_NAME):
