@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from pathlib import Path
 
 import pytest
 import torch
@@ -15,6 +16,7 @@ from swarmnav_trainer.train import CHECKPOINT_NAME, train
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 from trainer_configs import tiny_config
 
+ROOT = Path(__file__).resolve().parents[2]
 TWO_MAPS = {"basic": {"weight": 1.0, "agents": [2, 4]}, "group_swap": {"weight": 1.0, "agents": [2, 4]}}
 
 
@@ -41,6 +43,13 @@ def test_a_mixture_file_resolves_to_its_entries(tmp_path):
         MixtureEntry("basic", 3.0, (40, 80)),
         MixtureEntry("pillars", 1.0, (20, 20)),  # weight 1 when left out; N alone is [N, N]
     ]
+
+
+def test_the_general_config_draws_from_known_scenarios_with_ranges_of_n():
+    env = load_config(ROOT / "configs" / "general.yaml").env
+    check_scenarios(env)
+    assert len(mixture_entries(env)) > 1 and env.reset_every > 0
+    assert any(entry.agents[0] < entry.agents[1] for entry in mixture_entries(env))
 
 
 def test_without_a_mixture_nothing_changes():

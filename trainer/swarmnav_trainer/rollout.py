@@ -2,9 +2,10 @@
 
 Every agent of a session decides at every step (DecisionSteps lists all of them, in
 agent-id order), so a rollout is T steps × S slots, a slot being one agent of one
-session. An agent whose trial ended is in both lists of the same step: its TerminalSteps
-row closes the transition it was in (reward, done), its DecisionSteps row starts the
-next trial. A timeout (``interrupted``) is not a real end: its transition gets
+session (the trainer collects ceil(``ppo.buffer_size`` / S) steps; S may change at a
+reset, when a mixture draws another N). An agent whose trial ended is in both lists of
+the same step: its TerminalSteps row closes the transition it was in (reward, done), its
+DecisionSteps row starts the next trial. A timeout (``interrupted``) is not a real end: its transition gets
 ``γ·V(final observation)`` added to the reward, so cutting the bootstrap there is exact.
 """
 
