@@ -1,15 +1,21 @@
-# DRAFT, not trained yet: the default run (basic.yaml) on a mixture of maps, to learn a policy
-# that is not tied to one. At every reset each session draws a scenario of env.mixture by
-# weight and its N from the entry's range; its W worlds share them. Sessions are reset every
-# reset_every updates (here about 500 steps of each agent), so every session sees several
-# maps over a run. random_obstacle stands in for the procedural scenario (a new map at each
-# world reset), which is to replace it once scenarios/procedural.yaml is in.
+# One policy for every map: the default run (basic.yaml) trained on a mixture of the open
+# arena and procedural maps (a new map of rooms, corridors, walls, pillars or open ground
+# at every world reset, scenarios/procedural.yaml), without safety masks. At every reset
+# each session draws a scenario of env.mixture by weight and its N from the entry's range;
+# its W worlds share them, and each world draws its own procedural map. Sessions are reset
+# every reset_every updates, so a run sees several hundred maps. Validation picks best.pt on
+# maps it never trains on (group_swap, pillars) and on procedural maps of the validator's
+# own seed. The paper's test maps (cross_road, four_wall, random_obstacle,
+# circle_transport) and doorways are in no mixture and no validation set.
 base: basic.yaml
 env:
+  worlds: 2
   mixture:
-    basic: {weight: 1.0, agents: [40, 80]}
-    pillars: {weight: 1.0, agents: [40, 80]}
-    random_obstacle: {weight: 2.0, agents: [40, 80]}   # to become procedural
+    basic: {weight: 1.0, agents: [40, 120]}        # arena 200
+    procedural: {weight: 2.0, agents: [20, 60]}    # arena 120: 40 agents here crowd like 110 on basic
   reset_every: 5
-validation:   # basic.yaml's three maps, and one with obstacles drawn at each reset
-  scenarios: {random_obstacle: 80}
+run:
+  total_steps: 12000000
+validation:
+  scenarios: {basic: 80, group_swap: 30, pillars: 80, procedural: 40}
+  trials: 1500
