@@ -9,7 +9,7 @@ import numpy as np
 
 from .config import WorldConfig
 from .metrics import MetricsRecorder, Summary, summarize
-from .policies import Policy
+from .policies import AnyPolicy, step_policy
 from .scenario import Scenario
 from .world import World
 
@@ -24,7 +24,7 @@ class EvaluationResult:
 
 
 def evaluate(
-    policy: Policy,
+    policy: AnyPolicy,
     scenario: Scenario,
     agent_count: int,
     trials: int,
@@ -45,7 +45,7 @@ def evaluate(
     recorder = MetricsRecorder()
     steps = 0
     while recorder.trial_count < trials and steps < max_steps:
-        batch = world.step(policy(batch.observations, batch.action_mask))
+        batch = step_policy(world, policy, batch)
         recorder.add(batch.trials, batch.seen_agents)
         if trials_ended is not None and len(batch.trials):
             trials_ended(batch.trials["agent_id"])

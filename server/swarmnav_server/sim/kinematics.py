@@ -92,6 +92,45 @@ def apply_actions(
             headings[a] = _wrap(headings[a] - turn)
 
 
+@nb.njit(cache=True)
+def apply_velocities(
+    positions: np.ndarray,
+    headings: np.ndarray,
+    velocities: np.ndarray,
+    waypoints: np.ndarray,
+    waypoint_count: np.ndarray,
+    waypoint_next: np.ndarray,
+    speed: float,
+    moved: np.ndarray,
+    velocity: np.ndarray,
+    deviated: np.ndarray,
+) -> None:
+    """Move every agent by its (A, 2) velocity, already at most ``speed`` long (compiled).
+
+    A moving agent faces the direction it moved and is marked in ``deviated``; its next
+    waypoint advances while it stands within ``speed`` of it (never past the path's last
+    waypoint). ``moved`` and ``velocity`` get the distance moved, as for a0.
+    """
+    for a in range(positions.shape[0]):
+        vx, vy = velocities[a, 0], velocities[a, 1]
+        length = np.sqrt(vx * vx + vy * vy)
+        positions[a, 0] += vx
+        positions[a, 1] += vy
+        moved[a] = length
+        velocity[a] = length
+        if length > 0.0:
+            headings[a] = np.arctan2(vy, vx)
+            deviated[a] = True
+        k = waypoint_next[a]
+        while k < waypoint_count[a] - 1:
+            dx = waypoints[a, k, 0] - positions[a, 0]
+            dy = waypoints[a, k, 1] - positions[a, 1]
+            if dx * dx + dy * dy > speed * speed:
+                break
+            k += 1
+        waypoint_next[a] = k
+
+
 MOVES = (NAVIGATE, FORWARD, BACKWARD)  # the actions that change an agent's position
 
 

@@ -99,6 +99,7 @@ class StepArrays(NamedTuple):
     observations: PerAgent  # (A, D) float32, out
     seen: PerAgent  # (A,) int32, out: agents each agent's rays hit
     rewards: PerAgent  # (A,) float32, out: 0 for an agent whose trial restarted
+    velocities: PerAgent  # (A, 2) float64: each agent's move in a velocity step (`World.step_velocities`)
 
 
 class ClosedTrials(NamedTuple):

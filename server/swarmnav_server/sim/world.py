@@ -47,7 +47,9 @@ from .kinematics import (
     FORWARD,
     MOVES,
     NAVIGATE,
+    STAY,
     apply_actions,
+    apply_velocities,
     move_ends,
 )
 from .layout import Layout
@@ -158,8 +160,6 @@ def _advance(state: AgentState, actions: np.ndarray, static: StaticArrays, param
     Writes ``state.step_rewards`` and ``state.outcomes`` (0 while a trial goes on).
     """
     total = state.headings.size
-    n = params.agent_count
-    positions = state.positions.reshape(total // n, n, 2)
     previous, waypoints, waypoint_next = state.previous, state.waypoints, state.waypoint_next
     previous[:] = state.positions
     next_before = waypoint_next.copy()
@@ -172,10 +172,31 @@ def _advance(state: AgentState, actions: np.ndarray, static: StaticArrays, param
     for a in range(total):
         if waypoint_next[a] > next_before[a]:
             previous[a] = waypoints[a, waypoint_next[a] - 1]
+    return _judge(state, actions, static, params)
+
+
+@nb.njit(cache=True)
+def _advance_by_velocity(state: AgentState, step: StepArrays, static: StaticArrays, params: StepParams) -> int:
+    """`_advance` with every agent moved by ``step.velocities`` (straight, swept whole)."""
+    state.previous[:] = state.positions
+    apply_velocities(
+        state.positions, state.headings, step.velocities, state.waypoints, state.waypoint_count,
+        state.waypoint_next, params.speed, state.moved, state.velocity, state.deviated,
+    )  # fmt: skip
+    return _judge(state, step.actions, static, params)
+
+
+@nb.njit(cache=True)
+def _judge(state: AgentState, actions: np.ndarray, static: StaticArrays, params: StepParams) -> int:
+    """Steps 2-5 after the kinematics moved every agent from ``state.previous``; returns
+    trials ended."""
+    total = state.headings.size
+    n = params.agent_count
+    positions = state.positions.reshape(total // n, n, 2)
     hit_agent = _agent_contacts(positions, params.collision_distance).reshape(total)
     hit_static = _static_contacts(
-        previous.reshape(positions.shape), positions, params.agent_radius, static.segments, static.worlds,
-        static.origins, static.cell_start, static.cell_segments, static.cell_size,
+        state.previous.reshape(positions.shape), positions, params.agent_radius, static.segments,
+        static.worlds, static.origins, static.cell_start, static.cell_segments, static.cell_size,
     ).reshape(total)  # fmt: skip
     ended = _settle(state, actions, hit_agent, hit_static, params)
     crowding = params.rewards.crowding
@@ -291,6 +312,41 @@ def _step_kernel(
     if code != 0:
         return code
     ended = _advance(state, step.actions, static, params)
+    return _finish_step(ended, state, step, closed, static, params, sense, restart, status)
+
+
+@nb.njit(cache=True, nogil=True)
+def _velocity_step_kernel(
+    state: AgentState,
+    step: StepArrays,
+    closed: ClosedTrials,
+    static: StaticArrays,
+    params: StepParams,
+    sense: SenseParams,
+    restart: RestartState,
+    status: np.ndarray,
+) -> int:
+    """`_step_kernel` with every agent moved by ``step.velocities`` instead of its action
+    (`kinematics.apply_velocities`); ``step.actions`` (all a1) only keeps r0 out of the
+    rewards. Nothing to check or replan: returns trials ended."""
+    ended = _advance_by_velocity(state, step, static, params)
+    return _finish_step(ended, state, step, closed, static, params, sense, restart, status)
+
+
+@nb.njit(cache=True)
+def _finish_step(
+    ended: int,
+    state: AgentState,
+    step: StepArrays,
+    closed: ClosedTrials,
+    static: StaticArrays,
+    params: StepParams,
+    sense: SenseParams,
+    restart: RestartState,
+    status: np.ndarray,
+) -> int:
+    """The step kernels' part after the kinematics: rewards, observations, closed trials and
+    pooled restarts (see `_step_kernel`); returns ``ended``."""
     step.rewards[:] = state.step_rewards
     everyone = np.arange(state.headings.size)
     if ended == 0:
@@ -497,8 +553,12 @@ class World:
         self._pending = np.zeros(self.agent_count, dtype=bool)  # `start_trials_from_pools`
         self._restart_status = np.zeros(3, dtype=np.int64)
         self._actions = np.zeros(total, dtype=np.int64)  # the step's actions, as the kernels read them
-        self._step_call: Callable[..., int] | None = None  # `_resolve(_step_kernel, ...)`
-        self._chunk_calls: list[Callable[..., int]] | None = None  # the same, per chunk
+        self._velocities = np.zeros((total, 2))  # the step's velocities (`step_velocities`)
+        self._still = np.full(total, STAY, dtype=np.int64)  # the actions of a velocity step
+        #: `_resolve(kernel, ...)` of each step kernel used since the last reset or new waypoint
+        #: buffer, and the same per chunk.
+        self._step_calls: dict[Any, Callable[..., int]] = {}
+        self._chunk_calls: dict[Any, list[Callable[..., int]]] = {}
         self._ready = False
 
     # ----------------------------------------------------------------- life cycle
@@ -552,7 +612,7 @@ class World:
         self._static = StaticArrays.from_index(static)
         self._sense_params = SenseParams.from_config(cfg, n, ray_basis(cfg.ray_count), self.arena_size)
         self._agents = AgentState.zeros(total)
-        self._step_call = self._chunk_calls = None
+        self._step_calls, self._chunk_calls = {}, {}
         for w in range(w_count):
             self._start_trials(w, np.arange(n))
         self._ready = True
@@ -568,6 +628,12 @@ class World:
         """(W, N) headings in radians, a view of the flat `AgentState.headings`."""
         return self._agents.headings.reshape(self.world_count, self.agent_count)
 
+    @property
+    def static(self) -> StaticArrays:
+        """Every world's static segments and their grid, as the kernels read them (rebuilt by
+        each reset; never mutated)."""
+        return self._static
+
     def navmesh(self, world: int) -> NavMesh:
         """The navmesh world ``world`` plans on (rebuilt by each reset; never mutated)."""
         return self._navmeshes[world]
@@ -576,23 +642,46 @@ class World:
         """Advance every world by one step; ``actions`` holds one int per agent id."""
         if not self._ready:
             raise RuntimeError("step() called before reset()")
-        acts = self._as_actions(actions)
+        return self._step_with(_step_kernel, self._as_actions(actions))
+
+    def step_velocities(self, velocities: np.ndarray) -> StepBatch:
+        """Advance every world by one step in which each agent moves by its own velocity.
+
+        ``velocities``: (A, 2) or (W, N, 2) finite floats, world units per step, in agent id
+        order; a vector longer than v0 is scaled down to v0. Each agent moves straight by
+        its vector and faces the direction it moved (a zero vector: it stays, heading kept);
+        its next waypoint advances when it ends within v0 of it (never past the last one),
+        and it counts as having left its path (a later a0 replans). Contacts, arrivals,
+        timeouts, rewards (no r0: nobody chose a0), restarts and observations are those of
+        `step`. The action mask is neither read nor changed.
+
+        Raises:
+            ValueError: the shape is wrong or a value is not finite (nothing changes).
+        """
+        if not self._ready:
+            raise RuntimeError("step_velocities() called before reset()")
+        self._as_velocities(velocities)
+        return self._step_with(_velocity_step_kernel, self._still)
+
+    def _step_with(self, kernel: Any, acts: np.ndarray) -> StepBatch:
+        """One step by ``kernel`` (`_step_kernel` or `_velocity_step_kernel`) on ``acts``."""
         if len(self._chunk_bounds) > 1:
-            return self._step_chunks(acts)
+            return self._step_chunks(kernel, acts)
         total = len(self._all)
         obs = np.empty((total, self.spec.observation_size), dtype=np.float32)
         seen = np.empty(total, dtype=np.int32)
         rewards = np.empty(total, dtype=np.float32)
         status = self._restart_status
-        step = StepArrays(acts, self._mask, obs, seen, rewards)
+        step = StepArrays(acts, self._mask, obs, seen, rewards, self._velocities)
         while True:
             args = (
                 self._agents, step, self._closed, self._static, self._step_params, self._sense_params,
                 self._restart, status,
             )  # fmt: skip
-            if self._step_call is None:  # after a reset, or a new waypoint buffer
-                self._step_call = _resolve(_step_kernel, args)
-            ended_count = self._step_call(*args)
+            call = self._step_calls.get(kernel)
+            if call is None:  # after a reset, or a new waypoint buffer
+                call = self._step_calls[kernel] = _resolve(kernel, args)
+            ended_count = call(*args)
             if ended_count == INVALID_ACTIONS:
                 raise self._action_error(acts)
             if ended_count != REPLAN:
@@ -628,7 +717,7 @@ class World:
             self._sense_into(self._all, obs, seen)
         return StepBatch(self._ids, obs, rewards, self._update_mask(), *terminal, seen)
 
-    def _step_chunks(self, acts: np.ndarray) -> StepBatch:
+    def _step_chunks(self, kernel: Any, acts: np.ndarray) -> StepBatch:
         """`step` with the worlds split into chunks stepped in parallel (same results).
 
         The actions are checked for every world first, so a refused step changes nothing;
@@ -641,14 +730,14 @@ class World:
         obs = np.empty((total, self.spec.observation_size), dtype=np.float32)
         seen = np.empty(total, dtype=np.int32)
         rewards = np.empty(total, dtype=np.float32)
-        while True:
+        while kernel is _step_kernel:
             code = _check_actions(acts, self._agents.deviated, self._mask)
             if code == INVALID_ACTIONS:
                 raise self._action_error(acts)
             if code != REPLAN:
                 break
             self._replan(np.flatnonzero(self._agents.deviated & (acts == NAVIGATE)))
-        step = StepArrays(acts, self._mask, obs, seen, rewards)
+        step = StepArrays(acts, self._mask, obs, seen, rewards, self._velocities)
         calls = [
             (
                 chunk(self._agents, w0, w1, n), chunk(step, w0, w1, n), chunk(self._closed, w0, w1, n),
@@ -657,9 +746,9 @@ class World:
             )  # fmt: skip
             for w0, w1 in self._chunk_bounds
         ]
-        if self._chunk_calls is None:  # after a reset, or a new waypoint buffer
-            self._chunk_calls = [_resolve(_step_kernel, call) for call in calls]
-        counts = _run_parallel(self._chunk_calls, calls)
+        if kernel not in self._chunk_calls:  # after a reset, or a new waypoint buffer
+            self._chunk_calls[kernel] = [_resolve(kernel, call) for call in calls]
+        counts = _run_parallel(self._chunk_calls[kernel], calls)
         if not any(counts):
             return self._batch(rewards, obs, seen)
         closed = self._closed
@@ -731,6 +820,24 @@ class World:
             raise ValueError(f"actions: expected an integer dtype, got {acts.dtype}")
         self._actions[:] = acts.reshape(total)
         return self._actions
+
+    def _as_velocities(self, velocities: np.ndarray) -> None:
+        """Check ``velocities`` and write them, clipped to |v| <= v0, into the World's buffer."""
+        total = self.world_count * self.agent_count
+        v = np.asarray(velocities)
+        if v.shape not in ((total, 2), (self.world_count, self.agent_count, 2)):
+            raise ValueError(f"velocities: expected shape ({total}, 2), got {v.shape}")
+        if v.dtype.kind not in "iuf":
+            raise ValueError(f"velocities: expected a number dtype, got {v.dtype}")
+        v = v.reshape(total, 2).astype(np.float64)
+        finite = np.isfinite(v).all(axis=1)
+        if not finite.all():
+            bad = int(np.flatnonzero(~finite)[0])
+            raise ValueError(f"velocities[{bad}]: {v[bad].tolist()} is not finite")
+        norm = np.hypot(v[:, 0], v[:, 1])
+        speed = self.config.speed
+        scale = np.where(norm > speed, speed / np.where(norm > 0, norm, 1.0), 1.0)
+        np.multiply(v, scale[:, None], out=self._velocities)
 
     def _action_error(self, acts: np.ndarray) -> ValueError:
         """The error for the first action `_step_kernel` rejected."""
@@ -968,7 +1075,7 @@ class World:
             grown = np.zeros((len(self.waypoints), 2 * needed, 2))
             grown[:, : self.waypoints.shape[1]] = self.waypoints
             self._agents = self._agents._replace(waypoints=grown)
-            self._step_call = self._chunk_calls = None
+            self._step_calls, self._chunk_calls = {}, {}
 
     def _set_path(self, agent: int, path: np.ndarray) -> None:
         self._grow_waypoints(len(path))
