@@ -67,7 +67,9 @@ def program2(lines: list[Line], radius: float, opt: np.ndarray, direction: bool)
     return len(lines), result
 
 
-def program3(lines: list[Line], obstacle_count: int, begin: int, radius: float, result: np.ndarray) -> np.ndarray:
+def program3(
+    lines: list[Line], obstacle_count: int, begin: int, radius: float, result: np.ndarray
+) -> np.ndarray:
     """The 3-D fallback: least largest violation of the agents' lines, obstacles' kept."""
     distance = 0.0
     for i in range(begin, len(lines)):
@@ -122,7 +124,7 @@ def obstacle_line(
     r, inv = params.radius, 1.0 / params.time_horizon_obstacles
     rel1, rel2 = p1 - position, p2 - position
     for point, d in lines:
-        if _cross(inv * rel1 - point, d) - inv * r >= -EPSILON and _cross(inv * rel2 - point, d) - inv * r >= -EPSILON:
+        if min(_cross(inv * rel1 - point, d), _cross(inv * rel2 - point, d)) - inv * r >= -EPSILON:
             return None
     vector = p2 - p1
     unit = _unit(vector)
@@ -181,7 +183,9 @@ def obstacle_line(
     return None if right_foreign else (right_cut + r * inv * _left_normal(-right), -right)
 
 
-def agent_line(rel: np.ndarray, rel_velocity: np.ndarray, velocity: np.ndarray, params: OrcaParams) -> Line | None:
+def agent_line(
+    rel: np.ndarray, rel_velocity: np.ndarray, velocity: np.ndarray, params: OrcaParams
+) -> Line | None:
     """The ORCA line for a neighbour at ``rel`` moving so that own - theirs = ``rel_velocity``."""
     combined = 2.0 * params.radius
     dist = float(rel @ rel)
@@ -240,7 +244,8 @@ def orca_velocities(
                     segments[:, 1] - position[1]
                 ) * (segments[:, 2] - segments[:, 0])
                 d2 = _segment_distance2(segments, position)
-                for s in np.flatnonzero((side != 0) & (d2 < reach * reach))[np.argsort(d2[(side != 0) & (d2 < reach * reach)], kind="stable")]:
+                near = np.flatnonzero((side != 0) & (d2 < reach * reach))
+                for s in near[np.argsort(d2[near], kind="stable")]:
                     p1, p2 = segments[s, :2], segments[s, 2:]
                     if side[s] > 0:
                         p1, p2 = p2, p1
@@ -268,7 +273,8 @@ def preferred_velocities(
     """As `orca.preferred_velocities`."""
     rows = np.arange(len(positions))
     on_path = waypoint_next < waypoint_count
-    target = np.where(on_path[:, None], waypoints[rows, np.minimum(waypoint_next, waypoints.shape[1] - 1)], goals)
+    next_waypoint = waypoints[rows, np.minimum(waypoint_next, waypoints.shape[1] - 1)]
+    target = np.where(on_path[:, None], next_waypoint, goals)
     delta = target - positions
     gap = np.hypot(delta[:, 0], delta[:, 1])
     scale = np.where(gap <= speed, 1.0, speed / np.where(gap > 0, gap, 1.0))

@@ -176,7 +176,9 @@ def _advance(state: AgentState, actions: np.ndarray, static: StaticArrays, param
 
 
 @nb.njit(cache=True)
-def _advance_by_velocity(state: AgentState, step: StepArrays, static: StaticArrays, params: StepParams) -> int:
+def _advance_by_velocity(
+    state: AgentState, step: StepArrays, static: StaticArrays, params: StepParams
+) -> int:
     """`_advance` with every agent moved by ``step.velocities`` (straight, swept whole)."""
     state.previous[:] = state.positions
     apply_velocities(

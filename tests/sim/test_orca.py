@@ -1,0 +1,183 @@
+"""ORCA: the linear program's cases, two-agent encounters at small steps, and the compiled
+kernel against its plain-numpy twin on crowded worlds with obstacles."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from swarmnav_server.sim import orca, orca_reference
+from swarmnav_server.sim.config import WorldConfig
+from swarmnav_server.sim.evaluation import evaluate
+from swarmnav_server.sim.metrics import Outcome
+from swarmnav_server.sim.orca import OrcaConfig
+from swarmnav_server.sim.policies import OrcaPolicy, make_policy, navigate_policy
+from swarmnav_server.sim.scenario import builtin_scenarios
+from swarmnav_server.sim.world import World
+
+TWINS = (orca.linear_program, orca_reference.linear_program)
+
+
+def line(px: float, py: float, dx: float, dy: float) -> list[float]:
+    """A half-plane: velocities left of the line through (px, py) along (dx, dy)."""
+    norm = math.hypot(dx, dy)
+    return [px, py, dx / norm, dy / norm]
+
+
+def solve_both(lines: list[list[float]], preferred: tuple[float, float], radius: float, obstacles: int = 0):
+    """The program's answer; both twins must give it."""
+    rows = np.array(lines, dtype=np.float64).reshape(-1, 4)
+    compiled, reference = (program(rows, np.array(preferred), radius, obstacles) for program in TWINS)
+    np.testing.assert_allclose(compiled, reference, atol=1e-12)
+    return compiled
+
+
+# ----------------------------------------------------------------- the linear program
+
+
+def test_without_lines_the_preferred_velocity_is_kept_or_clipped_to_the_disc():
+    np.testing.assert_allclose(solve_both([], (0.3, -0.4), 1.0), [0.3, -0.4])
+    np.testing.assert_allclose(solve_both([], (3.0, 4.0), 1.0), [0.6, 0.8])
+
+
+def test_a_feasible_program_projects_onto_the_violated_line():
+    x_at_most_half = line(0.5, 0.0, 0.0, 1.0)  # left of "up" through x = 0.5: x <= 0.5
+    np.testing.assert_allclose(solve_both([x_at_most_half], (1.0, 0.2), 2.0), [0.5, 0.2])
+    y_at_most_half = line(0.0, 0.5, -1.0, 0.0)
+    np.testing.assert_allclose(solve_both([x_at_most_half, y_at_most_half], (1.0, 1.0), 2.0), [0.5, 0.5])
+
+
+def test_a_feasible_program_stops_at_the_speed_disc():
+    x_at_most_half = line(0.5, 0.0, 0.0, 1.0)
+    v = solve_both([x_at_most_half], (5.0, 5.0), 1.0)  # where the line meets the disc
+    np.testing.assert_allclose(v, [0.5, math.sqrt(0.75)])
+
+
+def test_an_infeasible_program_splits_the_violation_between_agent_lines():
+    x_at_most = line(-0.5, 0.0, 0.0, 1.0)  # x <= -0.5
+    x_at_least = line(0.5, 0.0, 0.0, -1.0)  # x >= 0.5
+    v = solve_both([x_at_most, x_at_least], (1.0, 0.0), 2.0)
+    assert v[0] == pytest.approx(0.0, abs=1e-9)  # 0.5 outside each: the least largest violation
+
+
+def test_an_infeasible_program_keeps_the_obstacle_lines():
+    wall = line(-0.5, 0.0, 0.0, 1.0)  # hard: x <= -0.5
+    agent = line(0.5, 0.0, 0.0, -1.0)  # x >= 0.5
+    v = solve_both([wall, agent], (1.0, 0.0), 2.0, obstacles=1)
+    assert v[0] <= -0.5 + 1e-9
+
+
+def test_a_line_that_leaves_the_speed_disc_no_room_falls_back_to_the_nearest_point():
+    x_at_least_three = line(3.0, 0.0, 0.0, -1.0)
+    np.testing.assert_allclose(solve_both([x_at_least_three], (0.0, 1.0), 1.0), [1.0, 0.0], atol=1e-9)
+
+
+def test_degenerate_parallel_lines():
+    # the same half-plane twice, then an anti-parallel pair that touches at x = 0
+    twice = [line(0.5, 0.0, 0.0, 1.0), line(0.5, 3.0, 0.0, 1.0)]
+    np.testing.assert_allclose(solve_both(twice, (1.0, 0.0), 2.0), [0.5, 0.0])
+    touching = [line(0.0, 0.0, 0.0, 1.0), line(0.0, 0.0, 0.0, -1.0)]
+    np.testing.assert_allclose(solve_both(touching, (1.0, 0.5), 2.0), [0.0, 0.5], atol=1e-9)
+    # an anti-parallel pair with no gap: the fallback stands midway
+    apart = [line(-0.25, 0.0, 0.0, 1.0), line(0.25, 0.0, 0.0, -1.0), line(0.0, 0.0, 1.0, 1e-9)]
+    v = solve_both(apart, (1.0, 1.0), 2.0)
+    assert v[0] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_random_programs_agree_between_the_twins():
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        count = int(rng.integers(1, 12))
+        rows = [line(*rng.uniform(-1.5, 1.5, 2), *rng.normal(size=2)) for _ in range(count)]
+        solve_both(rows, tuple(rng.uniform(-2, 2, 2)), 1.0, int(rng.integers(0, 3)))
+
+
+# ----------------------------------------------------------------- two agents
+
+SLOW = WorldConfig(speed=0.1)  # dt = 0.1 of a unit-speed world
+SLOW_ORCA = OrcaConfig(time_horizon=50.0, time_horizon_obstacles=50.0)  # 5 time units at dt = 0.1
+
+
+def encounter(starts: list[tuple[float, float]], goals: list[tuple[float, float]]) -> tuple[float, list]:
+    """Run ORCA on agents placed at ``starts`` until each first trial ends: (the smallest
+    centre distance seen, the outcomes)."""
+    world = World(builtin_scenarios()["basic"], SLOW, agent_count=len(starts), seed=0)
+    world.reset()
+    for agent, (start, goal) in enumerate(zip(starts, goals, strict=True)):
+        world.place(agent, np.array(start), np.array(goal))
+    policy, outcomes, closest = OrcaPolicy(SLOW_ORCA), {}, math.inf
+    for _ in range(2000):
+        batch = world.step_velocities(policy.velocities(world))
+        for record in batch.trials:
+            outcomes.setdefault(int(record["agent_id"]), int(record["outcome"]))
+        if len(outcomes) == len(starts):
+            break
+        p = world.positions[0]
+        gaps = [np.hypot(*(p[i] - p[j])) for i in range(len(p)) for j in range(i) if i not in outcomes]
+        closest = min([closest, *gaps])
+    return closest, [outcomes.get(a) for a in range(len(starts))]
+
+
+@pytest.mark.parametrize("offset", [0.0, 0.3])
+def test_two_agents_head_on_pass_without_touching(offset):
+    closest, outcomes = encounter([(-15.0, offset), (15.0, 0.0)], [(15.0, 0.0), (-15.0, offset)])
+    assert outcomes == [Outcome.ARRIVED, Outcome.ARRIVED]
+    assert closest >= 2.0
+
+
+def test_two_agents_crossing_pass_without_touching():
+    closest, outcomes = encounter([(-15.0, 0.0), (0.0, -15.0)], [(15.0, 0.0), (0.0, 15.0)])
+    assert outcomes == [Outcome.ARRIVED, Outcome.ARRIVED]
+    assert closest >= 2.0
+
+
+# ----------------------------------------------------------------- the twins on real worlds
+
+
+@pytest.mark.parametrize(
+    "scenario, agents, arena, fallbacks",
+    [("random_obstacle", 40, None, False), ("pillars", 60, None, False), ("basic", 60, 40.0, True)],
+)
+def test_the_compiled_kernel_matches_its_numpy_twin(scenario, agents, arena, fallbacks, monkeypatch):
+    """Crowds among obstacles; ``basic`` packed into a 40 x 40 arena also runs the 3-D fallback."""
+    fallback_runs = []
+    program3 = orca_reference.program3
+    monkeypatch.setattr(orca_reference, "program3", lambda *a: fallback_runs.append(1) or program3(*a))
+    chosen = builtin_scenarios()[scenario]
+    chosen = chosen.with_arena_size(arena) if arena else chosen
+    world = World(chosen, agent_count=agents, world_count=2, seed=1)
+    world.reset()
+    policy = OrcaPolicy()
+    params = policy.config.params(world.config)
+    for step in range(40):
+        if step % 10 == 9:
+            flat = world.positions.reshape(-1, 2)
+            heading, speed = world.headings.reshape(-1), world.velocity
+            current = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=1)
+            args = (flat, world.goals, world.waypoints, world.waypoint_count, world.waypoint_next, 1.0)
+            preferred = orca.preferred_velocities(*args)
+            np.testing.assert_allclose(preferred, orca_reference.preferred_velocities(*args), atol=1e-12)
+            state = (world.positions, current, preferred, world.static, params)
+            compiled, reference = orca.orca_velocities(*state), orca_reference.orca_velocities(*state)
+            np.testing.assert_allclose(compiled, reference, atol=1e-9)
+        world.step_velocities(policy.velocities(world))
+    if fallbacks:
+        assert fallback_runs
+
+
+def test_orca_avoids_far_more_collisions_than_path_following():
+    basic = builtin_scenarios()["basic"]
+    with_orca = evaluate(make_policy("orca"), basic, 80, 150, seed=0).summary
+    following = evaluate(navigate_policy, basic, 80, 150, seed=0).summary
+    assert with_orca.collision_rate < 0.1 < following.collision_rate
+    assert with_orca.success_rate > 0.9
+
+
+def test_orca_config_refuses_bad_values_by_name():
+    with pytest.raises(ValueError, match="orca.neighbour_distance"):
+        OrcaConfig(neighbour_distance=0.0)
+    with pytest.raises(ValueError, match="orca.max_neighbours"):
+        OrcaConfig(max_neighbours=-1)
+    with pytest.raises(ValueError, match="orca.time_horizon_obstacles"):
+        OrcaConfig(time_horizon_obstacles=math.nan)
