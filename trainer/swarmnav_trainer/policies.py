@@ -11,7 +11,8 @@ from typing import Any
 import numpy as np
 from swarmnav_server.sim.config import WorldConfig
 from swarmnav_server.sim.evaluation import EvaluationResult, evaluate
-from swarmnav_server.sim.policies import Policy, make_policy
+from swarmnav_server.sim.orca import OrcaConfig
+from swarmnav_server.sim.policies import AnyPolicy, make_policy
 from swarmnav_server.sim.scenario import Scenario
 
 from .stacking import ObservationStack
@@ -27,7 +28,7 @@ class LoadedPolicy:
     """
 
     name: str
-    start: Callable[[], Policy]
+    start: Callable[[], AnyPolicy]
     world_config: WorldConfig
     progress: list[dict]  # learning curve rows of a checkpoint (empty for built-ins)
 
@@ -69,8 +70,9 @@ def evaluate_policy(
     return evaluate(act, scenario, agents, trials, policy.world_config, worlds, seed, max_steps, trials_ended)
 
 
-def builtin_policy(name: str, seed: int = 0) -> LoadedPolicy:
-    return LoadedPolicy(name, lambda: make_policy(name, seed), WorldConfig(), [])
+def builtin_policy(name: str, seed: int = 0, orca: OrcaConfig | None = None) -> LoadedPolicy:
+    """A built-in policy (`swarmnav_server.sim.policies`); ``orca`` sets ORCA's parameters."""
+    return LoadedPolicy(name, lambda: make_policy(name, seed, orca), WorldConfig(), [])
 
 
 class CheckpointPolicy:

@@ -22,6 +22,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 from swarmnav_server.sim.kinematics import ACTION_NAMES  # noqa: E402
 from swarmnav_server.sim.layout import Layout  # noqa: E402
 from swarmnav_server.sim.metrics import Outcome  # noqa: E402
+from swarmnav_server.sim.policies import VelocityPolicy  # noqa: E402
 from swarmnav_server.sim.scenario import Scenario  # noqa: E402
 from swarmnav_server.sim.world import World  # noqa: E402
 
@@ -76,8 +77,11 @@ def record(
     ends = []
     for t in range(steps):
         before = sim.positions[world].copy()
-        chosen = act(batch.observations, batch.action_mask)
-        batch = sim.step(chosen)
+        if isinstance(act, VelocityPolicy):  # drawn in a0's colour: it heads along the path too
+            batch, chosen = sim.step_velocities(act.velocities(sim)), np.zeros(len(sim.velocity), np.int64)
+        else:
+            chosen = act(batch.observations, batch.action_mask)
+            batch = sim.step(chosen)
         trials = batch.trials
         if trials_ended is not None and len(trials):
             trials_ended(trials["agent_id"])

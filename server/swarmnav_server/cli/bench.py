@@ -30,6 +30,11 @@ def parser() -> argparse.ArgumentParser:
     sim.add_argument("--seconds", type=positive_float, default=2.0, help="time spent per measurement")
     sim.add_argument("--no-scaling", action="store_true", help="skip the N=100 vs N=1000 check")
     add_json_flag(sim)
+    orca = sub.add_parser("orca", help="the built-in ORCA policy's agent-steps per CPU second, one thread")
+    orca.add_argument("--scenario", default="basic", help="built-in name or a YAML file")
+    orca.add_argument("--agents", type=agent_list, default=[80, 200], help="N, or a list (default 80,200)")
+    orca.add_argument("--seconds", type=positive_float, default=2.0, help="time spent per measurement")
+    add_json_flag(orca)
     grpc = sub.add_parser("grpc", help="Step over a real server vs a bare gRPC echo")
     add_world_size(grpc, scenario=False)
     grpc.add_argument("--wide-worlds", type=positive_int, default=16, help="W compared against --worlds")
@@ -77,9 +82,37 @@ def sim_report(result: dict) -> str:
     return "\n".join(lines)
 
 
+def agent_list(text: str) -> list[int]:
+    """``80`` or ``80,200``: agent counts, each >= 1."""
+    try:
+        counts = [positive_int(part) for part in text.split(",")]
+    except (ValueError, argparse.ArgumentTypeError):
+        raise argparse.ArgumentTypeError(f"expected counts >= 1 like 80,200, got {text!r}") from None
+    return counts
+
+
+def orca_report(rows: list[dict]) -> str:
+    return "\n".join(
+        f"orca: {r['agent_steps_per_s']:,.0f} agent-steps per CPU second at N={r['agents']} "
+        f"(one thread; ORCA's velocities alone {r['orca_agent_steps_per_s']:,.0f}/s; "
+        f"{r['seconds_per_step'] * 1e6:.0f} CPU us/step over {r['steps']} steps)"
+        for r in rows
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    if args.command == "sim":
+    if args.command == "orca":
+        from ..bench.sim import time_orca
+
+        try:
+            scenario = resolve_scenario(args.scenario)
+        except (ValueError, OSError) as error:
+            print(f"swarmnav-bench: {error}", file=sys.stderr)
+            return 2
+        rows = [time_orca(scenario, n, args.seconds) for n in args.agents]
+        print(strict_json.dumps(rows) if args.json else orca_report(rows))
+    elif args.command == "sim":
         try:
             scenario = resolve_scenario(args.scenario)
             timed = scenario if args.arena is None else scenario.with_arena_size(args.arena)

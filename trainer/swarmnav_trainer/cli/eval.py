@@ -15,7 +15,7 @@ import numpy as np
 from swarmnav import strict_json
 from swarmnav.cli_args import positive_int
 from swarmnav_server.sim.evaluation import EvaluationResult, markdown_table
-from swarmnav_server.sim.policies import POLICY_NAMES
+from swarmnav_server.sim.policies import POLICY_NAMES, step_policy
 from swarmnav_server.sim.scenario import resolve_scenario
 from swarmnav_server.sim.world import World
 
@@ -27,6 +27,7 @@ from ..policies import (
     with_moves_masked,
 )
 from .extra import needs_trainer_extra
+from .orca_flags import add_orca_arguments, orca_config
 from .protocol import add_protocol_arguments
 
 
@@ -49,6 +50,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--agents", type=agent_counts, default=None, help="N, or a list: 40,80,120")
     p.add_argument("--worlds", type=positive_int, default=1)
     add_protocol_arguments(p, trials=2000, max_steps=1_000_000)
+    add_orca_arguments(p)
     p.add_argument(
         "--out", help="folder for results.csv/json and PNGs (trajectories, crowdedness, learning curve)"
     )
@@ -93,7 +95,7 @@ def load_policy(args: argparse.Namespace) -> LoadedPolicy:
     if args.checkpoint:
         policy = checkpoint_policy(args.checkpoint, temperature=args.temperature, seed=args.seed)
     else:
-        policy = builtin_policy(args.policy or "navigate", args.seed)
+        policy = builtin_policy(args.policy or "navigate", args.seed, orca_config(args))
     return with_moves_masked(policy, args.mask_blocked_moves, args.mask_contact_moves)
 
 
@@ -111,7 +113,7 @@ def record_episode(policy: LoadedPolicy, scenario, agents: int, steps: int, seed
     ends = np.zeros((steps, agents), dtype=bool)
     for t in range(steps):
         previous = world.positions[0].copy()
-        batch = world.step(act(batch.observations, batch.action_mask))
+        batch = step_policy(world, act, batch)
         ended = batch.trials["agent_id"][batch.trials["agent_id"] < agents]
         if trials_ended is not None:
             trials_ended(ended)

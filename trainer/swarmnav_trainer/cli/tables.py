@@ -17,6 +17,7 @@ from ..policies import (
     with_moves_masked,
 )
 from .extra import needs_trainer_extra
+from .orca_flags import add_orca_arguments, orca_config
 from .protocol import add_protocol_arguments
 
 
@@ -30,8 +31,10 @@ def parser() -> argparse.ArgumentParser:
         help="a checkpoint to measure, named in the table; repeat for several",
     )
     p.add_argument("--navigate", action="store_true", help="add the built-in navigate policy")
+    p.add_argument("--orca", action="store_true", help="add the built-in ORCA policy (see --orca-*)")
     p.add_argument("--scenario", action="append", default=None, help="only these scenarios")
     add_protocol_arguments(p, trials=20000, max_steps=200_000)
+    add_orca_arguments(p)
     p.add_argument("--json", help="also write every figure to this JSON file")
     return p  # fmt: skip
 
@@ -61,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     tempered = set(policies) if args.temperature else set()
     if args.navigate:
         policies["navigate"] = builtin_policy("navigate")
+    if args.orca:
+        policies["orca"] = builtin_policy("orca", orca=orca_config(args))
     if args.mask_blocked_moves or args.mask_contact_moves:
         policies = {
             name: with_moves_masked(policy, args.mask_blocked_moves, args.mask_contact_moves)
