@@ -26,5 +26,5 @@ def test_an_unknown_name_lists_the_builtin_scenarios(name):
 
 
 def test_an_unknown_policy_lists_the_known_ones():
-    with pytest.raises(ValueError, match=r"unknown policy 'navigat' \(known: navigate, random\)"):
+    with pytest.raises(ValueError, match=r"unknown policy 'navigat' \(known: navigate, random, orca\)"):
         make_policy("navigat")
