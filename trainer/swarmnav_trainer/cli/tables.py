@@ -19,6 +19,7 @@ from ..policies import (
 )
 from ..seed_sets import STD_NOTE, aggregate, check_seed_set, set_table, target_summary
 from .extra import needs_trainer_extra
+from .orca_flags import add_orca_arguments, orca_config
 from .protocol import add_protocol_arguments
 
 
@@ -52,8 +53,10 @@ def parser() -> argparse.ArgumentParser:
         help="with --committed: its trials per N (default --trials); its seed row and the "
         "mean take its first --trials",
     )
+    p.add_argument("--orca", action="store_true", help="add the built-in ORCA policy (see --orca-*)")
     p.add_argument("--scenario", action="append", default=None, help="only these scenarios")
     add_protocol_arguments(p, trials=20000, max_steps=200_000)
+    add_orca_arguments(p)
     p.add_argument("--json", help="also write every figure to this JSON file")
     return p  # fmt: skip
 
@@ -89,6 +92,8 @@ def main(argv: list[str] | None = None) -> int:
     tempered = set(policies) if args.temperature else set()
     if args.navigate:
         policies["navigate"] = builtin_policy("navigate")
+    if args.orca:
+        policies["orca"] = builtin_policy("orca", orca=orca_config(args))
     if args.mask_blocked_moves or args.mask_contact_moves:
         policies = {
             name: with_moves_masked(policy, args.mask_blocked_moves, args.mask_contact_moves)
@@ -127,8 +132,10 @@ def seed_set_checkpoints(args: argparse.Namespace) -> tuple[str, list[str], int 
     if not args.seed_set:
         given = "--committed" if args.committed else "--committed-trials"
         raise ValueError(f"{given}: only with --seed-set")
-    if args.checkpoint or args.navigate:
-        raise ValueError("--seed-set: measured alone; give --checkpoint and --navigate in another command")
+    if args.checkpoint or args.navigate or args.orca:
+        raise ValueError(
+            "--seed-set: measured alone; give --checkpoint, --navigate and --orca in another command"
+        )
     name, _, first = args.seed_set[0].rpartition("=")
     if not name or any("=" in path for path in args.seed_set[1:]):
         raise ValueError("--seed-set: expected NAME=PATH PATH ... (the set's name once, before its first)")
