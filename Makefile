@@ -12,13 +12,19 @@ CHROMIUM := /usr/bin/chromium
 APT_INSTALL := apt-get update && apt-get install -y --no-install-recommends chromium
 SUDO_APT_INSTALL := sudo apt-get update && sudo apt-get install -y --no-install-recommends chromium
 # pytest's workers (pytest-xdist): one per core; `make test PYTEST_WORKERS=0` runs in one process.
-# loadgroup: tests marked xdist_group (the deploy tests' shared server image) share a worker.
+# loadgroup: tests marked xdist_group share a worker (a costly fixture built once).
 PYTEST_WORKERS ?= auto
 # `make train`'s run; e.g. `make train CONFIG=configs/basic_masked.yaml RUN=runs/basic_masked`.
 CONFIG ?= configs/basic.yaml
 RUN    ?= runs/basic
 
-.PHONY: install test lint proto bench train clean
+# `make test-images`: podman (with runc, and debootstrap for the local base image) and
+# podman-compose, then tests/images (not part of `make test`: its builds take minutes).
+PODMAN_PACKAGES := podman runc debootstrap
+PODMAN_COMPOSE := podman-compose==1.6.0
+IMAGE_TEST_TIMEOUT_S := 2400
+
+.PHONY: install test test-images lint proto bench train clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -62,6 +68,22 @@ proto: install
 test: lint $(CHROMIUM)
 	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup
 	cd $(NODE_CLIENT) && SWARMNAV_SERVER=$(CURDIR)/$(VENV)/bin/swarmnav-server npm test
+
+# Builds both images with podman and runs them: the server image driven from the host, then
+# docker-compose.yml with podman-compose (tests/images/). Installs podman's packages as root;
+# otherwise it prints the command, and the image tests are skipped, saying why (with CI=true
+# that is an error, as for chromium above).
+test-images: install $(NODE_CLIENT_STAMP)
+	@if command -v podman >/dev/null && command -v runc >/dev/null && command -v debootstrap >/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ]; then set -x; apt-get update && apt-get install -y $(PODMAN_PACKAGES); \
+	else \
+	  echo "*** podman, runc or debootstrap is missing, and make cannot install them (not root)."; \
+	  echo "*** Install them with:  sudo apt-get update && sudo apt-get install -y $(PODMAN_PACKAGES)"; \
+	  if [ "$$CI" = true ]; then echo "*** CI=true: every test must run; stopping."; exit 1; fi; \
+	  echo "*** Until then tests/images is SKIPPED."; \
+	fi
+	$(PY) -m pip install -q $(PODMAN_COMPOSE)
+	$(PY) -m pytest -q --timeout $(IMAGE_TEST_TIMEOUT_S) tests/images
 
 # Ctrl-C stops the run after the update in progress, with a checkpoint, and exits 0 (a second one
 # aborts at once); `make train RUN=DIR RESUME=1` continues it with its own config. On a terminal

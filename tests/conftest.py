@@ -84,7 +84,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 KERNELS_READY = "SWARMNAV_TEST_KERNELS_READY"
 #: Tests that use no compiled kernel of this checkout (they install their own copy): they
 #: start at once, beside the warm-up.
-NO_KERNEL_WAIT = ("tests/deploy/test_images.py", "tests/deploy/test_server_extra.py")
+NO_KERNEL_WAIT = ("tests/deploy/test_images.py",)
 _WARM_UP = pytest.StashKey[subprocess.Popen]()
 _WARM_UP_CODE = """import sys
 from pathlib import Path
