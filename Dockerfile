@@ -2,7 +2,8 @@
 #   docker build --target server  -t swarmnav-server:0.1.0  .   the simulator over gRPC; no torch
 #   docker build --target trainer -t swarmnav-trainer:0.1.0 .   adds PyTorch (CPU) and TensorBoard
 # The pip commands are the README's "Install without make" commands, word for word
-# (tests/deploy/test_images.py checks, and runs the server image's steps on the host).
+# (tests/deploy/test_images.py checks). `make test-images` builds both targets with podman
+# and runs them (tests/images/), on a local Debian bookworm base given as PYTHON_IMAGE.
 ARG PYTHON_IMAGE=python:3.11-slim-bookworm
 
 FROM ${PYTHON_IMAGE} AS base

@@ -57,6 +57,9 @@ def unavailable() -> str | None:
         return "`podman info` did not answer within 120 s"
     if info.returncode != 0:
         return f"`podman info` failed (no user namespaces?): {info.stderr.strip()[-500:]}"
+    cached = subprocess.run(["podman", "image", "exists", BASE_IMAGE], capture_output=True, timeout=120)
+    if cached.returncode != 0 and (shutil.which("debootstrap") is None or os.geteuid() != 0):
+        return f"no {BASE_IMAGE}, and making it takes debootstrap, run as root"
     return None
 
 
@@ -124,8 +127,6 @@ def base_image(podman: Podman, work: Path) -> str:
     """`BASE_IMAGE`, made with debootstrap unless a previous run left it (it is only a cache)."""
     if podman.exists("image", BASE_IMAGE):
         return BASE_IMAGE
-    if shutil.which("debootstrap") is None:
-        raise AssertionError("debootstrap is not installed: the base image cannot be made")
     rootfs = work / "rootfs"
     done = subprocess.run(["debootstrap", "--variant=minbase", f"--include={','.join(BASE_PACKAGES)}",
                            "bookworm", str(rootfs), debian_mirror()],
