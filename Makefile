@@ -73,7 +73,7 @@ test: lint $(CHROMIUM)
 # docker-compose.yml with podman-compose (tests/images/). Installs podman's packages as root;
 # otherwise it prints the command, and the image tests are skipped, saying why (with CI=true
 # that is an error, as for chromium above).
-test-images: install $(NODE_CLIENT_STAMP)
+test-images: install
 	@if command -v podman >/dev/null && command -v runc >/dev/null && command -v debootstrap >/dev/null; then :; \
 	elif [ "$$(id -u)" = 0 ]; then set -x; apt-get update && apt-get install -y $(PODMAN_PACKAGES); \
 	else \
