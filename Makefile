@@ -50,11 +50,17 @@ $(CHROMIUM):
 
 install: $(STAMP) $(NODE_STAMP) $(NODE_CLIENT_STAMP)
 
-# ruff, the import layers (import-linter's contracts in pyproject.toml), the protos.
+# The commit whose swarmnav.v1 protos `buf breaking` compares against: every later change to
+# the contract must be additive (the commit before the velocity action mode was added).
+PROTO_BASELINE := 554641758e716681031ad5846495d1b21ad35dbe
+
+# ruff, the import layers (import-linter's contracts in pyproject.toml), the protos (style, and no
+# breaking change since PROTO_BASELINE: needs the git history, not a shallow clone).
 lint: install
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/lint-imports
 	node_modules/.bin/buf lint
+	node_modules/.bin/buf breaking --against '.git#ref=$(PROTO_BASELINE)'
 
 proto: install
 	$(PY) scripts/generate_proto.py

@@ -1,7 +1,8 @@
-"""The wire contract: buf lint clean, committed stubs fresh."""
+"""The wire contract: buf lint clean, no breaking change since the pinned commit, stubs fresh."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -17,8 +18,20 @@ def test_committed_stubs_match_the_proto():
     assert result.returncode == 0, result.stdout + result.stderr
 
 
-def test_proto_passes_buf_lint():
+def _buf(*args: str) -> subprocess.CompletedProcess:
     buf = ROOT / "node_modules" / ".bin" / "buf"
     assert buf.exists(), "run `npm ci` (make test does) to install @bufbuild/buf"
-    result = subprocess.run([str(buf), "lint"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    return subprocess.run([str(buf), *args], cwd=ROOT, capture_output=True, text=True, timeout=120)
+
+
+def test_proto_passes_buf_lint():
+    result = _buf("lint")
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_proto_has_no_breaking_change_since_the_pinned_commit():
+    """`make lint`'s check: swarmnav.v1 changes only additively after PROTO_BASELINE."""
+    found = re.search(r"^PROTO_BASELINE := ([0-9a-f]{40})$", (ROOT / "Makefile").read_text(), re.M)
+    assert found, "the Makefile pins PROTO_BASELINE to a full commit id"
+    result = _buf("breaking", "--against", f".git#ref={found[1]}")
     assert result.returncode == 0, result.stdout + result.stderr

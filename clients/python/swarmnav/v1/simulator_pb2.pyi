@@ -27,6 +27,12 @@ class ObservationPreset(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     OBSERVATION_PRESET_UNSPECIFIED: _ClassVar[ObservationPreset]
     OBSERVATION_PRESET_DEFAULT: _ClassVar[ObservationPreset]
     OBSERVATION_PRESET_PAPER: _ClassVar[ObservationPreset]
+
+class ActionMode(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    ACTION_MODE_UNSPECIFIED: _ClassVar[ActionMode]
+    ACTION_MODE_DISCRETE: _ClassVar[ActionMode]
+    ACTION_MODE_VELOCITY: _ClassVar[ActionMode]
 OUTCOME_UNSPECIFIED: Outcome
 OUTCOME_ARRIVED: Outcome
 OUTCOME_COLLIDED_AGENT: Outcome
@@ -38,6 +44,9 @@ TURN_UNIT_RADIANS: TurnUnit
 OBSERVATION_PRESET_UNSPECIFIED: ObservationPreset
 OBSERVATION_PRESET_DEFAULT: ObservationPreset
 OBSERVATION_PRESET_PAPER: ObservationPreset
+ACTION_MODE_UNSPECIFIED: ActionMode
+ACTION_MODE_DISCRETE: ActionMode
+ACTION_MODE_VELOCITY: ActionMode
 
 class RewardConfig(_message.Message):
     __slots__ = ("navigation", "collision", "arrival", "step", "crowding")
@@ -54,7 +63,7 @@ class RewardConfig(_message.Message):
     def __init__(self, navigation: _Optional[float] = ..., collision: _Optional[float] = ..., arrival: _Optional[float] = ..., step: _Optional[float] = ..., crowding: _Optional[float] = ...) -> None: ...
 
 class WorldConfig(_message.Message):
-    __slots__ = ("agent_radius", "speed", "turn_rate", "turn_unit", "max_trial_steps", "safe_distance", "arrival_radius", "ray_count", "ray_range", "observation", "mask_a0", "nav_margin", "min_trip_length", "rewards", "mask_blocked_moves", "mask_contact_moves")
+    __slots__ = ("agent_radius", "speed", "turn_rate", "turn_unit", "max_trial_steps", "safe_distance", "arrival_radius", "ray_count", "ray_range", "observation", "mask_a0", "nav_margin", "min_trip_length", "rewards", "mask_blocked_moves", "mask_contact_moves", "action_mode")
     AGENT_RADIUS_FIELD_NUMBER: _ClassVar[int]
     SPEED_FIELD_NUMBER: _ClassVar[int]
     TURN_RATE_FIELD_NUMBER: _ClassVar[int]
@@ -71,6 +80,7 @@ class WorldConfig(_message.Message):
     REWARDS_FIELD_NUMBER: _ClassVar[int]
     MASK_BLOCKED_MOVES_FIELD_NUMBER: _ClassVar[int]
     MASK_CONTACT_MOVES_FIELD_NUMBER: _ClassVar[int]
+    ACTION_MODE_FIELD_NUMBER: _ClassVar[int]
     agent_radius: float
     speed: float
     turn_rate: float
@@ -87,7 +97,8 @@ class WorldConfig(_message.Message):
     rewards: RewardConfig
     mask_blocked_moves: bool
     mask_contact_moves: bool
-    def __init__(self, agent_radius: _Optional[float] = ..., speed: _Optional[float] = ..., turn_rate: _Optional[float] = ..., turn_unit: _Optional[_Union[TurnUnit, str]] = ..., max_trial_steps: _Optional[int] = ..., safe_distance: _Optional[float] = ..., arrival_radius: _Optional[float] = ..., ray_count: _Optional[int] = ..., ray_range: _Optional[float] = ..., observation: _Optional[_Union[ObservationPreset, str]] = ..., mask_a0: _Optional[bool] = ..., nav_margin: _Optional[float] = ..., min_trip_length: _Optional[float] = ..., rewards: _Optional[_Union[RewardConfig, _Mapping]] = ..., mask_blocked_moves: _Optional[bool] = ..., mask_contact_moves: _Optional[bool] = ...) -> None: ...
+    action_mode: ActionMode
+    def __init__(self, agent_radius: _Optional[float] = ..., speed: _Optional[float] = ..., turn_rate: _Optional[float] = ..., turn_unit: _Optional[_Union[TurnUnit, str]] = ..., max_trial_steps: _Optional[int] = ..., safe_distance: _Optional[float] = ..., arrival_radius: _Optional[float] = ..., ray_count: _Optional[int] = ..., ray_range: _Optional[float] = ..., observation: _Optional[_Union[ObservationPreset, str]] = ..., mask_a0: _Optional[bool] = ..., nav_margin: _Optional[float] = ..., min_trip_length: _Optional[float] = ..., rewards: _Optional[_Union[RewardConfig, _Mapping]] = ..., mask_blocked_moves: _Optional[bool] = ..., mask_contact_moves: _Optional[bool] = ..., action_mode: _Optional[_Union[ActionMode, str]] = ...) -> None: ...
 
 class ObservationField(_message.Message):
     __slots__ = ("name", "offset", "size", "low", "high", "description")
@@ -116,10 +127,16 @@ class ObservationSpec(_message.Message):
     def __init__(self, fields: _Optional[_Iterable[_Union[ObservationField, _Mapping]]] = ..., size: _Optional[int] = ..., dtype: _Optional[_Union[_tensor_pb2.DataType, str]] = ...) -> None: ...
 
 class ActionSpec(_message.Message):
-    __slots__ = ("action_names",)
+    __slots__ = ("action_names", "continuous_size", "max_speed", "continuous_names")
     ACTION_NAMES_FIELD_NUMBER: _ClassVar[int]
+    CONTINUOUS_SIZE_FIELD_NUMBER: _ClassVar[int]
+    MAX_SPEED_FIELD_NUMBER: _ClassVar[int]
+    CONTINUOUS_NAMES_FIELD_NUMBER: _ClassVar[int]
     action_names: _containers.RepeatedScalarFieldContainer[str]
-    def __init__(self, action_names: _Optional[_Iterable[str]] = ...) -> None: ...
+    continuous_size: int
+    max_speed: float
+    continuous_names: _containers.RepeatedScalarFieldContainer[str]
+    def __init__(self, action_names: _Optional[_Iterable[str]] = ..., continuous_size: _Optional[int] = ..., max_speed: _Optional[float] = ..., continuous_names: _Optional[_Iterable[str]] = ...) -> None: ...
 
 class BehaviorSpec(_message.Message):
     __slots__ = ("observation", "action")
@@ -286,12 +303,14 @@ class StepBatch(_message.Message):
     def __init__(self, decision_steps: _Optional[_Union[DecisionSteps, _Mapping]] = ..., terminal_steps: _Optional[_Union[TerminalSteps, _Mapping]] = ..., trials: _Optional[_Iterable[_Union[TrialRecord, _Mapping]]] = ..., seen_agent_counts: _Optional[_Union[_tensor_pb2.Tensor, _Mapping]] = ..., step_index: _Optional[int] = ...) -> None: ...
 
 class ActionBatch(_message.Message):
-    __slots__ = ("agent_ids", "actions")
+    __slots__ = ("agent_ids", "actions", "velocities")
     AGENT_IDS_FIELD_NUMBER: _ClassVar[int]
     ACTIONS_FIELD_NUMBER: _ClassVar[int]
+    VELOCITIES_FIELD_NUMBER: _ClassVar[int]
     agent_ids: _tensor_pb2.Tensor
     actions: _tensor_pb2.Tensor
-    def __init__(self, agent_ids: _Optional[_Union[_tensor_pb2.Tensor, _Mapping]] = ..., actions: _Optional[_Union[_tensor_pb2.Tensor, _Mapping]] = ...) -> None: ...
+    velocities: _tensor_pb2.Tensor
+    def __init__(self, agent_ids: _Optional[_Union[_tensor_pb2.Tensor, _Mapping]] = ..., actions: _Optional[_Union[_tensor_pb2.Tensor, _Mapping]] = ..., velocities: _Optional[_Union[_tensor_pb2.Tensor, _Mapping]] = ...) -> None: ...
 
 class StepRequest(_message.Message):
     __slots__ = ("session_id", "actions")
