@@ -62,7 +62,7 @@ def refused(call, request, code: grpc.StatusCode, field: str) -> str:
 
 def test_get_spec(stub, server):
     spec = stub.GetSpec(pb.GetSpecRequest(), timeout=DEADLINE_S)
-    assert spec.protocol_version == 1
+    assert spec.protocol_version == 2
     assert spec.server_version == metadata.version("swarmnav")
     behavior = spec.default_behavior_spec
     assert list(behavior.action.action_names) == list(ACTION_NAMES)

@@ -27,10 +27,11 @@ def test_every_world_config_field_is_on_the_wire_by_its_name():
 
 def test_enum_config_fields_take_the_dataclass_values():
     types = typing.get_type_hints(WorldConfig)
-    assert set(spec.ENUM_CONFIG_FIELDS) == {"turn_unit", "observation"}
+    assert set(spec.ENUM_CONFIG_FIELDS) == {"turn_unit", "observation", "action_mode"}
     for name, codes in spec.ENUM_CONFIG_FIELDS.items():
         assert tuple(codes.values()) == typing.get_args(types[name]), name
     assert spec.ENUM_CONFIG_FIELDS["turn_unit"][pb.TURN_UNIT_RADIANS] == "radians"
+    assert spec.ENUM_CONFIG_FIELDS["action_mode"][pb.ACTION_MODE_VELOCITY] == "velocity"
 
 
 def test_outcomes_map_by_name_onto_the_wire_enum():
@@ -50,6 +51,7 @@ def test_default_config_round_trips_with_every_field_set():
         assert message.HasField(name), name
     assert message.turn_unit == pb.TURN_UNIT_DEGREES
     assert message.observation == pb.OBSERVATION_PRESET_DEFAULT
+    assert message.action_mode == pb.ACTION_MODE_DISCRETE
     for term in spec.REWARD_TERMS:
         assert message.rewards.HasField(term)
     back = world_config_from_proto(message, WorldConfig())

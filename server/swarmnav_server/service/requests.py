@@ -4,7 +4,8 @@ Everything a request carries is checked here before the simulator sees it; each 
 is a `RequestError` with a gRPC status code and a message that starts with the field.
 The action values themselves (index range, mask) are checked once, by the simulator's
 step, which changes nothing when it refuses; `ActionDecoder.refusal` then names the
-request's field, the agent and the reason.
+request's field, the agent and the reason. A velocity-mode session's velocities are
+checked here whole (form, finiteness): the simulator scales each down to v0.
 """
 
 from __future__ import annotations
@@ -218,6 +219,10 @@ def parse_inline_scenario(text: str) -> Scenario:
 # ---------------------------------------------------------------------- actions
 
 
+#: The tensor of ActionBatch each action mode reads, and the one it refuses.
+_MODE_FIELDS = {False: ("actions", "velocities"), True: ("velocities", "actions")}
+
+
 class ActionDecoder:
     """Decodes ActionBatches for one DecisionSteps' ids; explains the ones the simulator refuses.
 
@@ -226,47 +231,59 @@ class ActionDecoder:
         mask: bool (A, action count), the action mask of the last DecisionSteps.
         reason: (row, action) → why the mask rules the action out (`World.mask_reason`);
             None: the message names the agent only.
+        velocity: the session is in velocity mode: batches carry ``velocities``, float32
+            (A, 2), and no ``actions``.
     """
 
     def __init__(
-        self, ids: np.ndarray, mask: np.ndarray, reason: Callable[[int, int], str] | None = None
+        self,
+        ids: np.ndarray,
+        mask: np.ndarray,
+        reason: Callable[[int, int], str] | None = None,
+        velocity: bool = False,
     ) -> None:
         self.ids = ids
         self.mask = mask
         self.reason = reason
+        self.velocity = velocity
 
     def __call__(self, batch: pb.ActionBatch) -> np.ndarray:
-        """The actions of ``batch`` (field ``actions``) as int64 in the order of ``ids``.
+        """The actions of ``batch`` in the order of ``ids``: int64 (A,) from field ``actions``
+        or, in velocity mode, float32 (A, 2) from field ``velocities``.
 
-        Checks the tensors' form and the ids, not the values (`refusal` explains those).
+        Checks the tensors' form, the ids and the velocities' finiteness, not the action
+        indices (`refusal` explains those).
 
         Raises:
-            RequestError: INVALID_ARGUMENT naming ``actions.actions`` or ``actions.agent_ids``.
+            RequestError: INVALID_ARGUMENT naming ``actions.actions``, ``actions.velocities``
+                or ``actions.agent_ids``.
         """
         ids, count = self.ids, len(self.ids)
-        tensor = batch.actions
-        if not batch.HasField("actions"):
-            raise invalid(f"actions.actions: required, {count} actions expected")
-        if tensor.dtype not in ACTION_DTYPES:
-            names = ", ".join(DataType.Name(code) for code in ACTION_DTYPES)
-            got = dtype_name(tensor.dtype)
-            raise invalid(f"actions.actions.dtype: must be one of {names}, got {got}")
-        if tensor.scale or tensor.offset:
-            raise invalid("actions.actions.scale: must be empty for actions")
-        if len(tensor.shape) != 1 or tensor.shape[0] != count:
+        wanted, other = _MODE_FIELDS[self.velocity]
+        mode = "velocity" if self.velocity else "discrete"
+        if batch.HasField(other):
             raise invalid(
-                f"actions.actions.shape: expected [{count}] (one action per agent of the last "
-                f"DecisionSteps), got {list(tensor.shape)}"
+                f"actions.{other}: this session is in {mode} mode (config.action_mode): send "
+                f"actions.{wanted}, not actions.{other}"
             )
-        actions = _decode(tensor, "actions.actions").astype(np.int64)
+        if not batch.HasField(wanted):
+            raise invalid(f"actions.{wanted}: required in {mode} mode, {count} {wanted} expected")
+        if self.velocity:
+            values = _velocities(batch.velocities, count)
+        else:
+            field = "actions.actions"
+            _check_form(batch.actions, field, ACTION_DTYPES, [count], "one action per agent")
+            values = _decode(batch.actions, field).astype(np.int64)
         if batch.HasField("agent_ids"):
             given = _decode(batch.agent_ids, "actions.agent_ids")
-            actions = _reorder(actions, given, ids, batch.agent_ids)
-        return actions
+            values = _reorder(values, given, ids, batch.agent_ids)
+        return values
 
     def refusal(self, batch: pb.ActionBatch, actions: np.ndarray) -> RequestError | None:
         """Why ``actions`` (``self(batch)``) break the index range or the mask, naming the
         position in ``batch``, the action and the agent; None when they do not."""
+        if self.velocity:
+            return None
         count = self.mask.shape[1]
         position = np.arange(len(actions))
         if batch.HasField("agent_ids"):  # row i of ``actions`` came from position[i]
@@ -289,10 +306,38 @@ class ActionDecoder:
         )
 
 
+def _check_form(
+    tensor: tensor_pb2.Tensor, field: str, dtypes: tuple[int, ...], shape: list[int], what: str
+) -> None:
+    """Refuse ``tensor`` unless it has one of ``dtypes``, no quantisation and ``shape``."""
+    if tensor.dtype not in dtypes:
+        names = ", ".join(DataType.Name(code) for code in dtypes)
+        got = dtype_name(tensor.dtype)
+        raise invalid(f"{field}.dtype: must be {'one of ' if len(dtypes) > 1 else ''}{names}, got {got}")
+    if tensor.scale or tensor.offset:
+        raise invalid(f"{field}.scale: must be empty for actions")
+    if list(tensor.shape) != shape:
+        raise invalid(
+            f"{field}.shape: expected {shape} ({what} of the last DecisionSteps), got {list(tensor.shape)}"
+        )
+
+
+def _velocities(tensor: tensor_pb2.Tensor, count: int) -> np.ndarray:
+    """Field ``actions.velocities``: float32 (count, 2), every value finite, in request order."""
+    field = "actions.velocities"
+    _check_form(tensor, field, (FLOAT32,), [count, 2], "one (vx, vy) per agent")
+    values = _decode(tensor, field)
+    finite = np.isfinite(values).all(axis=1)
+    if not finite.all():
+        bad = int(np.flatnonzero(~finite)[0])
+        raise invalid(f"{field}[{bad}]: {values[bad].tolist()} is not finite")
+    return values
+
+
 def _reorder(
     actions: np.ndarray, given: np.ndarray, ids: np.ndarray, tensor: tensor_pb2.Tensor
 ) -> np.ndarray:
-    """``actions`` (one per ``given`` id) rearranged into the order of ``ids``."""
+    """``actions`` (one row per ``given`` id) rearranged into the order of ``ids``."""
     if tensor.dtype != INT32:
         got = dtype_name(tensor.dtype)
         raise invalid(f"actions.agent_ids.dtype: must be DATA_TYPE_INT32, got {got}")

@@ -46,6 +46,7 @@ class Session:
         self._decoder = ActionDecoder(np.zeros(0, np.int32), np.zeros((0, 0), bool))
         self._step_index = 0
         self._broken = ""
+        self._velocity = False  # the world's config.action_mode is "velocity"
         #: Called under the lock after each reset and step as (world, batch, actions or None,
         #: step index) while something (the viewer's frame feed) watches; must not raise.
         self.observer: Callable[[World, StepBatch, np.ndarray | None, int], None] | None = None
@@ -80,13 +81,14 @@ class Session:
                 ) from None
             fields = world.spec.observation_fields
             encoder = BatchEncoder(fields, params.observation_dtype, world.agent_count)
-            spec = behavior_spec(fields, params.observation_dtype, world.spec.action_names)
+            spec = behavior_spec(fields, params.observation_dtype, params.config)
             response.session_id = self.id
             response.behavior_spec.CopyFrom(spec)
             response.batch.MergeFromString(encoder.encode(batch, 0))
             self._world, self._encoder = world, encoder
             self._step_index = 0
             self._broken = ""
+            self._velocity = params.config.action_mode == "velocity"
             self._remember(batch)
             if (observer := self.observer) is not None:  # one read: a viewer may unset it
                 observer(world, batch, None, 0)
@@ -116,7 +118,7 @@ class Session:
             decoder = self._decoder
             acts = decoder(actions)
             try:
-                batch = world.step(acts)  # checks the values against the range and the mask
+                batch = world.step(acts)  # checks indices against the range and the mask
             except ValueError as exc:  # World.step validates before it mutates anything
                 refusal = decoder.refusal(actions, acts)
                 if refusal is None:
@@ -132,8 +134,8 @@ class Session:
             except BaseException as exc:
                 self._break(exc)
                 raise
-            if (observer := self.observer) is not None:
-                observer(world, batch, acts, self._step_index)
+            if (observer := self.observer) is not None:  # velocities are no action indices: None
+                observer(world, batch, None if self._velocity else acts, self._step_index)
             return response
 
     def _break(self, exc: BaseException) -> None:
@@ -150,8 +152,14 @@ class Session:
     def _remember(self, batch: StepBatch) -> None:
         """The ids and mask the next actions must match (usually the same arrays again)."""
         decoder = self._decoder
-        if batch.decision_agents is not decoder.ids or batch.action_mask is not decoder.mask:
-            self._decoder = ActionDecoder(batch.decision_agents, batch.action_mask, self._mask_reason)
+        if (
+            batch.decision_agents is not decoder.ids
+            or batch.action_mask is not decoder.mask
+            or decoder.velocity != self._velocity
+        ):
+            self._decoder = ActionDecoder(
+                batch.decision_agents, batch.action_mask, self._mask_reason, self._velocity
+            )
 
 
 class StreamWatch:

@@ -24,7 +24,11 @@ from ..sim.metrics import Outcome
 from ..sim.observation import ObservationField, observation_layout
 from ..sim.scenario import Scenario
 
-PROTOCOL_VERSION = 1
+#: 2: the velocity action mode (WorldConfig.action_mode, ActionBatch.velocities,
+#: ActionSpec.continuous_size / max_speed / continuous_names).
+PROTOCOL_VERSION = 2
+#: The components of a velocity-mode action (ActionSpec.continuous_names).
+VELOCITY_NAMES = ("vx", "vy")
 
 #: `WorldConfig` fields that ``swarmnav.v1.WorldConfig`` does not carry, with the reason.
 NOT_ON_THE_WIRE: Mapping[str, str] = {}
@@ -74,10 +78,19 @@ class Limits:
         return pb.Limits(**{name: getattr(self, name) for name in _fields_of(pb.Limits.DESCRIPTOR)})
 
 
-def behavior_spec(
-    fields: Sequence[ObservationField], dtype: int, action_names: Sequence[str] = ACTION_NAMES
-) -> pb.BehaviorSpec:
-    """The BehaviorSpec of observations laid out as ``fields``, sent as ``dtype``."""
+def action_spec(config: WorldConfig) -> pb.ActionSpec:
+    """The ActionSpec of a session with ``config``: the six action names in discrete mode,
+    a continuous size of 2 with its speed limit in velocity mode."""
+    if config.action_mode == "velocity":
+        return pb.ActionSpec(
+            continuous_size=len(VELOCITY_NAMES), max_speed=config.speed, continuous_names=VELOCITY_NAMES
+        )
+    return pb.ActionSpec(action_names=ACTION_NAMES)
+
+
+def behavior_spec(fields: Sequence[ObservationField], dtype: int, config: WorldConfig) -> pb.BehaviorSpec:
+    """The BehaviorSpec of observations laid out as ``fields``, sent as ``dtype``, and the
+    action space of ``config``."""
     last = fields[-1]
     return pb.BehaviorSpec(
         observation=pb.ObservationSpec(
@@ -91,7 +104,7 @@ def behavior_spec(
             size=last.offset + last.size,
             dtype=dtype,
         ),
-        action=pb.ActionSpec(action_names=list(action_names)),
+        action=action_spec(config),
     )
 
 
@@ -124,7 +137,7 @@ def get_spec_response(
         protocol_version=PROTOCOL_VERSION,
         server_version=server_version,
         default_behavior_spec=behavior_spec(
-            observation_layout(default_config), tensor_pb2.DATA_TYPE_FLOAT32
+            observation_layout(default_config), tensor_pb2.DATA_TYPE_FLOAT32, default_config
         ),
         scenario_names=sorted(scenario_names),
         limits=limits.to_proto(),

@@ -9,6 +9,10 @@ from typing import Any, Literal
 
 OBSERVATION_PRESETS = ("default", "paper")
 TURN_UNITS = ("degrees", "radians")
+#: How agents act: the paper's six discrete actions, or a velocity (vx, vy) per agent.
+ACTION_MODES = ("discrete", "velocity")
+#: Options that mask discrete actions: meaningless, and refused, in velocity mode.
+ACTION_MASK_OPTIONS = ("mask_a0", "mask_blocked_moves", "mask_contact_moves")
 #: The largest length a config may hold (the largest arena side): anything longer means
 #: nothing and overflows squared distances.
 MAX_LENGTH = 100_000.0
@@ -58,6 +62,8 @@ class WorldConfig:
     nav_margin: float = 0.05  # extra inflation of obstacles for the navmesh, beyond r
     min_trip_length: float = 5.0  # shortest start-to-goal path a sampler accepts
     rewards: RewardConfig = field(default_factory=RewardConfig)
+    #: "discrete": `World.step` takes action indices; "velocity": (A, 2) velocities.
+    action_mode: Literal["discrete", "velocity"] = "discrete"
 
     def __post_init__(self) -> None:
         positive = ("agent_radius", "speed", "arrival_radius", "ray_range")
@@ -85,9 +91,17 @@ class WorldConfig:
             and self.safe_distance > 0
         ):
             raise ConfigError(f"safe_distance: must be a finite number > 0, got {self.safe_distance!r}")
-        for name in ("mask_a0", "mask_blocked_moves", "mask_contact_moves"):
+        for name in ACTION_MASK_OPTIONS:
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name}: must be a boolean, got {getattr(self, name)!r}")
+        if self.action_mode not in ACTION_MODES:
+            raise ConfigError(f"action_mode: must be one of {ACTION_MODES}, got {self.action_mode!r}")
+        if self.action_mode == "velocity":
+            for name in ACTION_MASK_OPTIONS:
+                if getattr(self, name):
+                    raise ConfigError(
+                        f"{name}: masks discrete actions; must be false with action_mode 'velocity'"
+                    )
         if not isinstance(self.rewards, RewardConfig):
             raise ConfigError(f"rewards: must be a RewardConfig, got {self.rewards!r}")
         for term in dataclasses.fields(RewardConfig):

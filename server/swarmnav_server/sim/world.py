@@ -641,9 +641,12 @@ class World:
         return self._navmeshes[world]
 
     def step(self, actions: np.ndarray) -> StepBatch:
-        """Advance every world by one step; ``actions`` holds one int per agent id."""
+        """Advance every world by one step; ``actions`` holds one int per agent id, or, in
+        velocity mode (``config.action_mode``), the (A, 2) velocities of `step_velocities`."""
         if not self._ready:
             raise RuntimeError("step() called before reset()")
+        if self.config.action_mode == "velocity":
+            return self.step_velocities(actions)
         return self._step_with(_step_kernel, self._as_actions(actions))
 
     def step_velocities(self, velocities: np.ndarray) -> StepBatch:
