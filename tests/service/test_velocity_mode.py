@@ -164,12 +164,31 @@ def test_velocity_mode_streams(stub):
     assert [r.batch.step_index for r in responses] == [1, 2, 3]
 
 
-def test_the_world_step_routes_to_step_velocities_in_velocity_mode():
+def test_the_world_step_takes_velocities_in_each_agent_s_frame():
+    """In velocity mode `World.step` is `step_velocities` of the vectors turned by each
+    agent's heading (x ahead, y to the left); moving along the observed path direction
+    follows a0's path, as a0 does."""
     scenario = builtin_scenarios()["basic"].with_arena_size(40.0)
     velocity = World(scenario, WorldConfig(action_mode="velocity"), agent_count=N, seed=2)
     plain = World(scenario, WorldConfig(), agent_count=N, seed=2)
     velocity.reset(), plain.reset()
-    v = np.random.default_rng(1).uniform(-1, 1, (N, 2))
-    np.testing.assert_array_equal(velocity.step(v).observations, plain.step_velocities(v).observations)
+    local = np.random.default_rng(1).uniform(-1, 1, (N, 2))
+    h = plain.headings.reshape(N)
+    world_frame = np.stack([np.cos(h) * local[:, 0] - np.sin(h) * local[:, 1],
+                            np.sin(h) * local[:, 0] + np.cos(h) * local[:, 1]], axis=1)  # fmt: skip
+    np.testing.assert_array_equal(
+        velocity.step(local).observations, plain.step_velocities(world_frame).observations
+    )
+    path = next(f for f in velocity.spec.observation_fields if f.name == "path_direction")
+    batch = velocity.step(np.zeros((N, 2)))
+    for _ in range(3):
+        before = velocity.positions.reshape(N, 2).copy()
+        waypoint = velocity.waypoints[np.arange(N), velocity.waypoint_next]
+        batch = velocity.step(batch.observations[:, path.offset : path.offset + 2])
+        moved = velocity.positions.reshape(N, 2) - before
+        toward = waypoint - before
+        toward /= np.linalg.norm(toward, axis=1, keepdims=True)
+        ongoing = np.setdiff1d(np.arange(N), batch.terminal_agents)
+        np.testing.assert_allclose(moved[ongoing], toward[ongoing], atol=1e-5)  # v0 = 1 toward it
     with pytest.raises(ValueError, match=r"^velocities: expected shape \(6, 2\)"):
         velocity.step(np.zeros(N, np.int64))

@@ -6,6 +6,9 @@
 ...     env.set_actions(np.zeros(len(decision), dtype=np.int32))  # a0 = navigate
 ...     env.step()
 ...     decision, terminal = env.get_steps()
+
+In velocity mode (``config={"action_mode": "velocity"}``) the actions are float [A, 2],
+one (vx, vy) per agent in world units per step (``behavior_spec.max_speed`` at most).
 """
 
 from __future__ import annotations
@@ -227,27 +230,38 @@ class Client:
     # --- actions and steps ----------------------------------------------------------
 
     def set_actions(self, actions: Any) -> None:
-        """Set one action index per agent, in the order of the last DecisionSteps.
+        """Set one action per agent, in the order of the last DecisionSteps: an action
+        index each, or, in velocity mode, a velocity (vx, vy) each (float ``[A, 2]``).
 
         Raises:
-            TypeError: ``actions`` is not integral.
+            TypeError: ``actions`` is not integral (not numeric in velocity mode).
             ValueError: the shape is not ``(A,)`` (or ``(A, 1)``) or a value is not an
-                action index of the behaviour spec (``[0, action_count)``).
+                action index of the behaviour spec (``[0, action_count)``); in velocity
+                mode, the shape is not ``(A, 2)`` or a value is not finite.
         """
         decision = self._last_batch().decision
-        self._actions = _check_actions(actions, len(decision), self.behavior_spec.action_count)
+        spec = self.behavior_spec
+        if spec.continuous_size:
+            self._actions = _check_velocities(actions, len(decision), spec.continuous_size)
+        else:
+            self._actions = _check_actions(actions, len(decision), spec.action_count)
         self._actions_owned = False
 
-    def set_action_for_agent(self, agent_id: int, action: int) -> None:
-        """Set the action of one agent of the last DecisionSteps."""
+    def set_action_for_agent(self, agent_id: int, action: Any) -> None:
+        """Set the action of one agent of the last DecisionSteps (an index, or in
+        velocity mode a (vx, vy) pair)."""
         decision = self._last_batch().decision
         index = decision.agent_id_to_index.get(agent_id)
         if index is None:
             raise ValueError(f"agent_id: {agent_id!r} is not in the last DecisionSteps")
-        _check_int("action", action, 0, self.behavior_spec.action_count - 1)
+        spec = self.behavior_spec
+        if spec.continuous_size:
+            action = _check_velocities(np.asarray(action)[None], 1, spec.continuous_size, "action")[0]
+        else:
+            _check_int("action", action, 0, spec.action_count - 1)
         if self._actions is None or not self._actions_owned:
-            base = default_actions(decision) if self._actions is None else self._actions
-            self._actions = np.array(base, dtype=np.int32)
+            base = self._default_actions(decision) if self._actions is None else self._actions
+            self._actions = np.array(base, dtype="<f4" if spec.continuous_size else np.int32)
             self._actions_owned = True
         self._actions[index] = action
 
@@ -262,7 +276,7 @@ class Client:
         if actions is not None:
             self.set_actions(actions)
         batch = self._last_batch()
-        array = self._actions if self._actions is not None else default_actions(batch.decision)
+        array = self._actions if self._actions is not None else self._default_actions(batch.decision)
         self._actions = None
         request = _step_request(self._session_id, array, streaming=self.streaming)
         if self.streaming:
@@ -345,6 +359,11 @@ class Client:
                     raise _explained(error_from_rpc(error), self.tls) from error
             time.sleep(min(self.backoff * 2**attempt, _MAX_BACKOFF_S))
             attempt += 1
+
+    def _default_actions(self, decision: DecisionSteps) -> np.ndarray:
+        """`default_actions`, or in velocity mode zero velocities (every agent stays)."""
+        size = self.behavior_spec.continuous_size
+        return np.zeros((len(decision), size), "<f4") if size else default_actions(decision)
 
     def _check_open(self) -> None:
         if self._closed:
@@ -547,18 +566,37 @@ def _check_actions(actions: Any, count: int, action_count: int) -> np.ndarray:
     return array
 
 
+def _check_velocities(actions: Any, count: int, size: int, name: str = "actions") -> np.ndarray:
+    """``actions`` as little-endian float32 [count, size], every value finite."""
+    array = np.asarray(actions)
+    if array.dtype.kind not in "iuf":
+        raise TypeError(f"{name}: expected velocities, a number array, got dtype {array.dtype}")
+    if array.shape != (count, size):
+        raise ValueError(
+            f"{name}: expected shape ({count}, {size}), one (vx, vy) per agent of the last "
+            f"DecisionSteps, got {array.shape}"
+        )
+    array = array.astype("<f4")
+    finite = np.isfinite(array).all(axis=1)
+    if not finite.all():
+        bad = int(np.flatnonzero(~finite)[0])
+        raise ValueError(f"{name}[{bad}]: {array[bad].tolist()} is not finite")
+    return array
+
+
 def _step_request(
     session_id: str, actions: np.ndarray, *, streaming: bool
 ) -> pb.StepRequest | pb.StreamStepsRequest:
     """The request with the action Tensor filled in place (no intermediate message).
 
-    ``actions`` comes from :func:`_check_actions`: a little-endian wire dtype.
+    ``actions`` comes from :func:`_check_actions` (a little-endian wire dtype, [A]: field
+    ``actions``) or :func:`_check_velocities` (float32 [A, 2]: field ``velocities``).
     """
     request = pb.StreamStepsRequest() if streaming else pb.StepRequest()
     request.session_id = session_id
-    tensor = request.actions.actions
+    tensor = request.actions.velocities if actions.ndim == 2 else request.actions.actions
     tensor.dtype = WIRE_TYPES[actions.dtype.newbyteorder("=")]
-    tensor.shape.append(len(actions))
+    tensor.shape.extend(actions.shape)
     tensor.data = actions.tobytes()
     return request
 

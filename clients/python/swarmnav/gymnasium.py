@@ -15,12 +15,21 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from .client import Client
-from .steps import DecisionSteps, TerminalSteps
+from .steps import BehaviorSpec, DecisionSteps, TerminalSteps
 
-__all__ = ["SwarmnavVectorEnv"]
+__all__ = ["SwarmnavVectorEnv", "action_space"]
 
 #: Trial-record columns given in ``info["final_info"]``.
 FINAL_INFO_FIELDS = ("outcome", "shortest_length", "travelled_distance", "step_count")
+
+
+def action_space(spec: BehaviorSpec) -> spaces.Discrete | spaces.Box:
+    """One agent's action space: ``Discrete(action count)``, or in velocity mode
+    ``Box(-max_speed, max_speed, (2,), float32)``."""
+    if spec.continuous_size:
+        bound = np.float32(spec.max_speed)
+        return spaces.Box(-bound, bound, shape=(spec.continuous_size,), dtype=np.float32)
+    return spaces.Discrete(spec.action_count)
 
 
 class SwarmnavVectorEnv(gymnasium.vector.VectorEnv):
@@ -32,6 +41,11 @@ class SwarmnavVectorEnv(gymnasium.vector.VectorEnv):
     a0 = navigate) and returns
     ``(obs, reward, terminated, truncated, info)``. ``single_observation_space`` is a
     ``Box`` whose bounds come from the session's observation fields.
+
+    In velocity mode (``config={"action_mode": "velocity"}``) ``step`` takes float32
+    ``[num_envs, 2]`` instead, one (vx, vy) per agent: ``single_action_space`` is
+    ``Box(-v0, v0, (2,))`` (v0 = ``behavior_spec.max_speed``), and a vector longer than
+    v0 is scaled down to v0 by the server. ``info["action_mask"]`` is then all True.
 
     Autoreset mode is ``AutoresetMode.SAME_STEP`` (``metadata["autoreset_mode"]``): the
     simulator re-initialises an agent in the step its trial ends, so for such an agent
@@ -93,7 +107,7 @@ class SwarmnavVectorEnv(gymnasium.vector.VectorEnv):
         self.single_observation_space = spaces.Box(
             spec.observation_low.astype(dtype), spec.observation_high.astype(dtype), dtype=dtype
         )
-        self.single_action_space = spaces.Discrete(spec.action_count)
+        self.single_action_space = action_space(spec)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._clip = spec.wire_dtype == np.uint8  # dequantised values may round past a bound

@@ -13,6 +13,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from .client import Client
+from .gymnasium import action_space
 from .steps import Outcome
 
 __all__ = ["SwarmnavParallelEnv"]
@@ -39,6 +40,10 @@ class SwarmnavParallelEnv(ParallelEnv):
       ``rewards`` entry the ended trial's last reward (with the arrival or collision
       term).
     - ``infos[agent]["action_mask"]`` (bool [action count]) is always present.
+
+    In velocity mode (``config={"action_mode": "velocity"}``) each agent's action is a
+    float32 (vx, vy) in ``Box(-v0, v0, (2,))`` (v0 = ``behavior_spec.max_speed``; a vector
+    longer than v0 is scaled down to it) and its ``action_mask`` is all True.
 
     ``reset(seed=s)`` uses server seed ``s`` (the same world as ``Client.reset(seed=s)``);
     ``reset()`` draws one from a generator seeded by the last seed. ``options`` is
@@ -96,9 +101,7 @@ class SwarmnavParallelEnv(ParallelEnv):
         self._observation_spaces = {
             name: spaces.Box(low, high, dtype=dtype) for name in self.possible_agents
         }
-        self._action_spaces = {
-            name: spaces.Discrete(spec.action_count) for name in self.possible_agents
-        }
+        self._action_spaces = {name: action_space(spec) for name in self.possible_agents}
         self._clip = (low, high) if spec.wire_dtype == np.uint8 else None
         self._rng = np.random.default_rng()
         self._cycles = 0
@@ -106,7 +109,7 @@ class SwarmnavParallelEnv(ParallelEnv):
     def observation_space(self, agent: str) -> spaces.Box:
         return self._observation_spaces[agent]
 
-    def action_space(self, agent: str) -> spaces.Discrete:
+    def action_space(self, agent: str) -> spaces.Discrete | spaces.Box:
         return self._action_spaces[agent]
 
     def reset(

@@ -73,7 +73,13 @@ class BehaviorSpec:
         observation_dtype: dtype of ``DecisionSteps.obs`` as decoded (float32 for
             float32 and quantised uint8 sessions, float16 for float16 ones).
         wire_dtype: dtype the observations travel in.
-        action_names: Action names in index order (a0 = navigate first).
+        action_names: Action names in index order (a0 = navigate first); empty in
+            velocity mode.
+        continuous_size: Velocity mode: 2, one (vx, vy) per agent per step; 0 in discrete
+            mode (as ``mlagents_envs``' ``ActionSpec.continuous_size``).
+        max_speed: Velocity mode: the largest speed an agent moves at (v0, world units
+            per step); a longer velocity is scaled down to it. 0 in discrete mode.
+        continuous_names: Velocity mode: ``("vx", "vy")``.
     """
 
     observation_fields: tuple[ObservationField, ...]
@@ -81,10 +87,20 @@ class BehaviorSpec:
     observation_dtype: np.dtype
     wire_dtype: np.dtype
     action_names: tuple[str, ...]
+    continuous_size: int = 0
+    max_speed: float = 0.0
+    continuous_names: tuple[str, ...] = ()
 
     @property
     def action_count(self) -> int:
+        """Discrete actions (6); 0 in velocity mode."""
         return len(self.action_names)
+
+    @property
+    def action_mode(self) -> str:
+        """``"velocity"`` when agents send a (vx, vy) each, else ``"discrete"``
+        (``config["action_mode"]`` of the reset)."""
+        return "velocity" if self.continuous_size else "discrete"
 
     @cached_property
     def observation_low(self) -> np.ndarray:
@@ -182,7 +198,8 @@ class DecisionSteps(_AgentRows):
         obs: [A, D] in ``BehaviorSpec.observation_dtype``.
         reward: float32 [A], reward since the agent's last decision (0 right after a
             re-initialisation).
-        action_mask: bool [A, action count], True where the action may be chosen.
+        action_mask: bool [A, 6], True where the action may be chosen (all True in
+            velocity mode).
     """
 
     agent_id: np.ndarray
@@ -271,6 +288,9 @@ def behavior_spec_from_proto(message: pb.BehaviorSpec) -> BehaviorSpec:
         observation_dtype=decoded_dtype(wire),
         wire_dtype=NUMPY_DTYPES[wire].newbyteorder("="),
         action_names=tuple(message.action.action_names),
+        continuous_size=message.action.continuous_size,
+        max_speed=message.action.max_speed,
+        continuous_names=tuple(message.action.continuous_names),
     )
 
 

@@ -642,11 +642,15 @@ class World:
 
     def step(self, actions: np.ndarray) -> StepBatch:
         """Advance every world by one step; ``actions`` holds one int per agent id, or, in
-        velocity mode (``config.action_mode``), the (A, 2) velocities of `step_velocities`."""
+        velocity mode (``config.action_mode``), one velocity per agent in its own frame:
+        (A, 2) or (W, N, 2), x ahead and y to its left (the frame of the observations'
+        goal and path directions), moved as by `step_velocities` once turned into the
+        world's frame."""
         if not self._ready:
             raise RuntimeError("step() called before reset()")
         if self.config.action_mode == "velocity":
-            return self.step_velocities(actions)
+            self._as_velocities(actions, frame=self._agents.headings)
+            return self._step_with(_velocity_step_kernel, self._still)
         return self._step_with(_step_kernel, self._as_actions(actions))
 
     def step_velocities(self, velocities: np.ndarray) -> StepBatch:
@@ -826,8 +830,9 @@ class World:
         self._actions[:] = acts.reshape(total)
         return self._actions
 
-    def _as_velocities(self, velocities: np.ndarray) -> None:
-        """Check ``velocities`` and write them, clipped to |v| <= v0, into the World's buffer."""
+    def _as_velocities(self, velocities: np.ndarray, frame: np.ndarray | None = None) -> None:
+        """Check ``velocities`` and write them, clipped to |v| <= v0, into the World's buffer;
+        given ``frame`` (A,) headings, each is turned from its agent's frame into the world's."""
         total = self.world_count * self.agent_count
         v = np.asarray(velocities)
         if v.shape not in ((total, 2), (self.world_count, self.agent_count, 2)):
@@ -839,6 +844,9 @@ class World:
         if not finite.all():
             bad = int(np.flatnonzero(~finite)[0])
             raise ValueError(f"velocities[{bad}]: {v[bad].tolist()} is not finite")
+        if frame is not None:
+            c, s = np.cos(frame), np.sin(frame)
+            v = np.stack((c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]), axis=1)
         norm = np.hypot(v[:, 0], v[:, 1])
         speed = self.config.speed
         scale = np.where(norm > speed, speed / np.where(norm > 0, norm, 1.0), 1.0)
