@@ -4,7 +4,9 @@ const { SwarmnavClient } = require('./lib/client');
 const { StepStream } = require('./lib/stream');
 const { SwarmnavError } = require('./lib/errors');
 const { DEFAULT_PROTO_DIR, loadProtocol } = require('./lib/proto');
-const { TensorError, decodeTensor, encodeActions, encodeAgentIds, halfToFloat } = require('./lib/tensors');
+const {
+  TensorError, decodeTensor, encodeActions, encodeAgentIds, encodeVelocities, halfToFloat,
+} = require('./lib/tensors');
 
 module.exports = {
   SwarmnavClient,
@@ -16,5 +18,6 @@ module.exports = {
   decodeTensor,
   encodeActions,
   encodeAgentIds,
+  encodeVelocities,
   halfToFloat,
 };

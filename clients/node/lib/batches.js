@@ -26,9 +26,16 @@ const OBSERVATION_DTYPE_NAMES = Object.freeze({
  * @property {number} observationSize Length of one observation vector.
  * @property {'float32'|'float16'|'uint8'} observationDtype The dtype observations travel in
  *   (decoded observations are always Float32Array).
- * @property {string[]} actionNames In index order: navigate (a0), stay, forward, ...
+ * @property {string[]} actionNames In index order: navigate (a0), stay, forward, ...;
+ *   empty in velocity mode.
  * @property {number} actionCount How many actions there are (actionNames.length): an
- *   action is an integer in [0, actionCount).
+ *   action is an integer in [0, actionCount). 0 in velocity mode.
+ * @property {'discrete'|'velocity'} actionMode The session's `config.actionMode`.
+ * @property {number} continuousSize Velocity mode: 2, one (vx, vy) per agent per step; 0
+ *   in discrete mode.
+ * @property {number} maxSpeed Velocity mode: the largest speed an agent moves at (v0,
+ *   world units per step); a longer velocity is scaled down to it. 0 in discrete mode.
+ * @property {string[]} continuousNames Velocity mode: ['vx', 'vy'].
  */
 
 /**
@@ -37,7 +44,8 @@ const OBSERVATION_DTYPE_NAMES = Object.freeze({
  * @property {Float32Array} observations [A * obsSize], row-major.
  * @property {number} obsSize Length of one observation.
  * @property {Float32Array} rewards [A], reward since the agent's last decision.
- * @property {Uint8Array} actionMask [A * actionCount], 1 where the action may be chosen.
+ * @property {Uint8Array} actionMask [A * 6], 1 where the action may be chosen (all 1 in
+ *   velocity mode).
  */
 
 /**
@@ -147,6 +155,10 @@ function behaviorSpecFromProto(message) {
     observationDtype: OBSERVATION_DTYPE_NAMES[/** @type {keyof OBSERVATION_DTYPE_NAMES} */ (observation.dtype)] ?? 'float32',
     actionNames,
     actionCount: actionNames.length,
+    actionMode: message.action.continuousSize > 0 ? 'velocity' : 'discrete',
+    continuousSize: message.action.continuousSize,
+    maxSpeed: message.action.maxSpeed,
+    continuousNames: [...message.action.continuousNames],
   };
 }
 

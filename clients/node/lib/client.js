@@ -137,14 +137,16 @@ class SwarmnavClient {
 
   /**
    * One unary Step: one action per agent, in agent-id order (or in the order of `agentIds`).
-   * @param {ArrayLike<number|bigint>} actions Integers in [0, behaviorSpec.actionCount);
-   *   0 = navigate (a0).
+   * @param {ArrayLike<number|bigint>|ArrayLike<ArrayLike<number>>} actions Integers in
+   *   [0, behaviorSpec.actionCount), 0 = navigate (a0); in velocity mode
+   *   (`behaviorSpec.actionMode === 'velocity'`) one velocity (vx, vy) per agent in its own
+   *   frame: 2A numbers row-major (a Float32Array, say) or A pairs.
    * @param {{agentIds?: ArrayLike<number|bigint>}} [options]
    * @returns {Promise<import('./batches').StepBatch>}
    */
   async step(actions, { agentIds } = {}) {
     this.#requireSession();
-    const request = stepRequest(this.#sessionId, actions, agentIds, this.#agentCount, this.#actionCount());
+    const request = stepRequest(this.#sessionId, actions, agentIds, this.#agentCount, ...this.#actionSpace());
     const response = await this.#sessionCall('Step', request);
     return batchFromProto(response.batch);
   }
@@ -159,7 +161,7 @@ class SwarmnavClient {
     const sessionId = this.#sessionId;
     const stream = new StepStream(this.#stub.StreamSteps(this.#metadata()), {
       deadlineMs: this.deadlineMs,
-      buildRequest: (actions, agentIds) => stepRequest(sessionId, actions, agentIds, this.#agentCount, this.#actionCount()),
+      buildRequest: (actions, agentIds) => stepRequest(sessionId, actions, agentIds, this.#agentCount, ...this.#actionSpace()),
     });
     this.#streams.add(stream);
     stream.finished.then(() => this.#streams.delete(stream));
@@ -243,9 +245,13 @@ class SwarmnavClient {
     });
   }
 
-  /** The session's action count, from its behaviour spec (0 without a session). */
-  #actionCount() {
-    return this.#behaviorSpec?.actionCount ?? 0;
+  /**
+   * The session's action count and continuous size, from its behaviour spec (0 and 0
+   * without a session).
+   * @returns {[number, number]}
+   */
+  #actionSpace() {
+    return [this.#behaviorSpec?.actionCount ?? 0, this.#behaviorSpec?.continuousSize ?? 0];
   }
 
   /** A fresh Metadata for one call: the token, when there is one. */

@@ -1,6 +1,6 @@
 'use strict';
 /** Request objects built from the client's arguments, checked before anything is sent. */
-const { encodeActions, encodeAgentIds } = require('./tensors');
+const { encodeActions, encodeAgentIds, encodeVelocities } = require('./tensors');
 const { messageFromPlain } = require('./config');
 
 /** ResetOptions.observationDtype → wire DataType. */
@@ -96,17 +96,22 @@ function resetRequest(options, definition) {
 /**
  * A StepRequest (= StreamStepsRequest) with `actions` for `count` agents.
  * @param {string} sessionId
- * @param {ArrayLike<number|bigint>} actions Integers in [0, actionCount), in the order of
- *   the last DecisionSteps, or of `agentIds` when given.
+ * @param {ArrayLike<number|bigint>|ArrayLike<ArrayLike<number>>} actions Integers in
+ *   [0, actionCount), in the order of the last DecisionSteps, or of `agentIds` when given;
+ *   in velocity mode (`continuousSize` 2) one (vx, vy) per agent (see encodeVelocities).
  * @param {ArrayLike<number|bigint>|undefined} agentIds The agents the actions are for.
  * @param {number} count Agents in the session.
  * @param {number} actionCount The session's action count (`BehaviorSpec.actionCount`).
- * @returns {{sessionId: string, actions: {actions: object, agentIds?: object}}}
+ * @param {number} [continuousSize] `BehaviorSpec.continuousSize`: 0 (discrete), or 2 in
+ *   velocity mode, where the request carries `velocities` instead of `actions`.
+ * @returns {{sessionId: string, actions: {actions?: object, velocities?: object, agentIds?: object}}}
  * @throws {TypeError|RangeError} Naming `actions` or `agentIds`.
  */
-function stepRequest(sessionId, actions, agentIds, count, actionCount) {
-  /** @type {{actions: object, agentIds?: object}} */
-  const batch = { actions: encodeActions(actions, count, actionCount) };
+function stepRequest(sessionId, actions, agentIds, count, actionCount, continuousSize = 0) {
+  /** @type {{actions?: object, velocities?: object, agentIds?: object}} */
+  const batch = continuousSize > 0
+    ? { velocities: encodeVelocities(/** @type {ArrayLike<number>} */ (actions), count, continuousSize) }
+    : { actions: encodeActions(/** @type {ArrayLike<number|bigint>} */ (actions), count, actionCount) };
   if (agentIds !== undefined) batch.agentIds = encodeAgentIds(agentIds, count);
   return { sessionId, actions: batch };
 }

@@ -220,6 +220,51 @@ function encodeActions(actions, count, actionCount) {
 }
 
 /**
+ * The float32 Tensor [count, size] of one velocity (vx, vy) per agent (velocity mode),
+ * checked before anything is sent.
+ * @param {ArrayLike<number>|ArrayLike<ArrayLike<number>>} velocities count * size finite
+ *   numbers, row-major (vx0, vy0, vx1, ...: a Float32Array, say), or count pairs.
+ * @param {number} count How many agents must act (A of the last DecisionSteps).
+ * @param {number} [size] Values per agent (`BehaviorSpec.continuousSize`, 2).
+ * @returns {TensorMessage} DATA_TYPE_FLOAT32, shape [count, size].
+ * @throws {TypeError|RangeError} Naming `actions` (or `actions[i]`, i the agent's row).
+ */
+function encodeVelocities(velocities, count, size = 2) {
+  if (!Array.isArray(velocities) && !(ArrayBuffer.isView(velocities) && !(velocities instanceof DataView))) {
+    throw new TypeError(`actions: expected velocities, an array or typed array of numbers, got ${describe(velocities)}`);
+  }
+  const rows = /** @type {ArrayLike<unknown>} */ (velocities);
+  const paired = rows.length === count && count > 0 && Array.isArray(rows[0]);
+  const flat = paired ? rows.length * size : rows.length;
+  if (flat !== count * size || (!paired && Array.isArray(rows[0]))) {
+    throw new RangeError(
+      `actions: expected ${count * size} numbers (${count} agents x ${size}, row-major) or ${count} pairs, ` +
+        `one velocity per agent of the last DecisionSteps, got ${rows.length}${paired ? ' pairs' : ''}`,
+    );
+  }
+  const values = new Float32Array(count * size);
+  for (let i = 0; i < count; i++) {
+    const row = paired ? /** @type {ArrayLike<unknown>} */ (rows[i]) : null;
+    if (paired && (row == null || row.length !== size)) {
+      throw new RangeError(`actions[${i}]: expected ${size} numbers, got ${describe(row)}`);
+    }
+    for (let j = 0; j < size; j++) {
+      const value = paired ? /** @type {ArrayLike<unknown>} */ (row)[j] : rows[i * size + j];
+      if (typeof value !== 'number') {
+        throw new TypeError(`actions[${i}]: expected a velocity of numbers, got ${describe(value)}`);
+      }
+      if (!Number.isFinite(value)) throw new RangeError(`actions[${i}]: ${value} is not finite`);
+      values[i * size + j] = value;
+    }
+  }
+  return {
+    dtype: 'DATA_TYPE_FLOAT32',
+    shape: [count, size],
+    data: Buffer.from(values.buffer, values.byteOffset, values.byteLength),
+  };
+}
+
+/**
  * The Tensor of the agent ids the actions are for (in any order; the server checks they
  * are exactly the ids of the last DecisionSteps).
  * @param {ArrayLike<number|bigint>} agentIds Non-negative int32 ids.
@@ -237,5 +282,6 @@ module.exports = {
   decodeTensor,
   encodeActions,
   encodeAgentIds,
+  encodeVelocities,
   halfToFloat,
 };
