@@ -7,6 +7,7 @@ saw on its last stdout line; the tests in this folder assert on it.
 Modes:
   launched     UnityEnvironment(file_name=...): reset, steps of a0, a parameter change, close
   pure_rl      the same with --mask-a0: masks seen, legal random actions, one illegal a0
+  velocity     --action-mode velocity: the continuous spec, steps along the path, a NaN action
   editor       UnityEnvironment(file_name=None, base_port=...) against a running env
   abandon      editor mode, then the trainer dies without closing (SIGKILL of itself)
   descriptors  the communicator_objects messages of mlagents_envs, field by field
@@ -147,6 +148,42 @@ def pure_rl(args: dict) -> dict:
     return facts
 
 
+def velocity(args: dict) -> dict:
+    """Continuous actions (vx, vy): each agent's observed path direction, then random ones,
+    then one NaN entry (replaced by (0, 0), the env goes on)."""
+    from mlagents_envs.base_env import ActionTuple
+
+    env = _env(file_name=args["file_name"], base_port=args["port"], additional_args=args["env_args"])
+    path, distance = slice(93, 95), 92  # the default preset's path_direction and goal_distance
+    with _closing(env):
+        env.reset()
+        facts = {"spec": _spec_facts(env)}
+        name = facts["spec"]["behaviors"][0]
+        spec = env.behavior_specs[name]
+        start, _ = env.get_steps(name)
+        facts["mask_is_none"] = start.action_mask is None
+        before = start.obs[0][:, distance].copy()
+        ended: set[int] = set()
+        for _ in range(args["steps"]):
+            decisions, _ = env.get_steps(name)
+            env.set_actions(name, ActionTuple(continuous=decisions.obs[0][:, path].astype(np.float32)))
+            env.step()
+            ended |= set(env.get_steps(name)[1].agent_id.tolist())
+        after = env.get_steps(name)[0].obs[0][:, distance]
+        ongoing = [i for i in range(len(before)) if i not in ended]
+        facts["ongoing"] = len(ongoing)
+        facts["nearer"] = all(after[i] < before[i] for i in ongoing)
+        for _ in range(3):
+            env.set_actions(name, spec.action_spec.random_action(len(env.get_steps(name)[0])))
+            env.step()
+        nan = np.zeros((len(env.get_steps(name)[0]), 2), dtype=np.float32)
+        nan[0, 0] = np.nan
+        env.set_actions(name, ActionTuple(continuous=nan))
+        env.step()
+        facts["count_after_nan"] = len(env.get_steps(name)[0])
+    return facts
+
+
 def editor(args: dict) -> dict:
     import logging
 
@@ -232,7 +269,7 @@ def channels(args: dict) -> dict:
     }
 
 
-MODES = {f.__name__: f for f in (launched, pure_rl, editor, abandon, descriptors, channels)}
+MODES = {f.__name__: f for f in (launched, pure_rl, velocity, editor, abandon, descriptors, channels)}
 
 if __name__ == "__main__":
     mode, raw = sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else "{}"

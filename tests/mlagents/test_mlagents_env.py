@@ -133,6 +133,22 @@ def test_pure_rl_masks_a0_everywhere(run_driver, env_command, tmp_path):
     assert "replaced by a1 (stay)" in log and log.rstrip().endswith("closed"), log
 
 
+def test_velocity_mode_has_two_continuous_actions(run_driver, env_command, tmp_path):
+    port = free_port()
+    facts = run_driver(
+        "velocity", file_name=env_command, port=port, steps=5,
+        env_args=["--agents", "8", "--action-mode", "velocity", "--seed", "4",
+                  "-logFile", str(tmp_path / "env.log")],
+    )  # fmt: skip
+    log = _log(tmp_path)
+    assert facts["spec"]["continuous"] == 2 and facts["spec"]["branches"] == [], log
+    assert facts["mask_is_none"]
+    assert facts["ongoing"] > 0 and facts["nearer"]  # v0 along the path direction: toward the goal
+    assert facts["count_after_nan"] == 8
+    assert "1 action(s) without 2 finite continuous actions were replaced by (0, 0)" in log
+    assert log.rstrip().endswith("closed"), log
+
+
 def test_editor_mode_env_started_by_hand(run_driver, env_command, tmp_path):
     port = free_port()
     log = tmp_path / "env.log"
@@ -224,6 +240,7 @@ def test_side_channel_bytes_of_mlagents_envs_parse(run_driver):
      ("mask_blocked_moves", 2, "mask_blocked_moves: must be 0 or 1"),
      ("mask_contact_moves", -1, "mask_contact_moves: must be 0 or 1"),
      ("ray_count", 9, "not a swarmnav parameter"),
+     ("action_mode", 1, "not a swarmnav parameter"),
      ("agent_radius", 1e300, "agent_radius: must be at most"),  # overflowed the World before
      ("reward_arrival", 1e308, "rewards.arrival: must be in")],
 )  # fmt: skip
@@ -240,6 +257,14 @@ def test_stats_go_to_mlagents_learn_only_by_default():
 
     assert is_mlagents_trainer("0.28.0")  # mlagents-learn's TrainingAnalyticsSideChannel
     assert not is_mlagents_trainer("Custom")  # mlagents_envs' default analytics channel
+
+
+def test_discrete_masks_are_refused_as_parameters_in_velocity_mode():
+    from swarmnav_server.mlagents.settings import ParameterError
+
+    settings = EnvSettings(builtin_scenarios()["basic"], None, 1, 0, WorldConfig(action_mode="velocity"))
+    with pytest.raises(ParameterError, match="^mask_a0: mask_a0: masks discrete actions"):
+        apply_parameter(settings, "mask_a0", 1.0)
 
 
 def test_parameters_map_to_settings():

@@ -24,7 +24,7 @@ from swarmnav.cli_args import dial_port, positive_int
 from ..mlagents.communicator import Communicator, CommunicatorError
 from ..mlagents.player import DEFAULT_BEHAVIOR_NAME, Player, PlayerError
 from ..mlagents.settings import EnvSettings
-from ..sim.config import OBSERVATION_PRESETS, ConfigError, WorldConfig
+from ..sim.config import ACTION_MODES, OBSERVATION_PRESETS, ConfigError, WorldConfig
 from ..sim.scenario import ScenarioError, resolve_scenario
 
 EDITOR_PORT = 5004  # UnityEnvironment.DEFAULT_EDITOR_PORT
@@ -65,6 +65,9 @@ def parser() -> argparse.ArgumentParser:
                       help="observation preset, also the observation's name (default %(default)s)")
     ours.add_argument("--seed", type=_seed, help="default: the trainer's (UnityEnvironment(seed=...))")
     ours.add_argument("--mask-a0", action="store_true", help="pure RL: a0 is masked out")
+    ours.add_argument("--action-mode", choices=ACTION_MODES, default="discrete",
+                      help="discrete: one branch of 6 actions; velocity: 2 continuous actions, (vx, vy) "
+                           "in the agent's frame, times v0 (default %(default)s)")
     ours.add_argument("--behavior-name", default=DEFAULT_BEHAVIOR_NAME, help="default %(default)s")
     ours.add_argument("--stats", choices=("auto", "on", "off"), default="auto",
                       help="StatsSideChannel messages (success, collision, timeout rates, EDP): "
@@ -99,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     if ignored:
         LOG.info("ignored arguments: %s", " ".join(ignored))
     try:
-        config = WorldConfig(observation=args.obs_preset, mask_a0=args.mask_a0)
+        config = WorldConfig(observation=args.obs_preset, mask_a0=args.mask_a0, action_mode=args.action_mode)
         scenario = resolve_scenario(args.scenario)
         settings = EnvSettings(scenario, args.agents, args.worlds, args.seed or 0, config)
     except (OSError, ScenarioError, ConfigError) as exc:

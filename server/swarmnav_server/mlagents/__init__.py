@@ -22,7 +22,10 @@ How a world looks to mlagents_envs:
 
 - one behavior, ``Navigator?team=0`` (``--behavior-name``), announced with its brain
   parameters in the first reset's output;
-- actions: one discrete branch of 6 (a0 .. a5), no continuous actions;
+- actions: one discrete branch of 6 (a0 .. a5), no continuous actions; with
+  ``--action-mode velocity``, no branch but 2 continuous actions, (vx, vy) in the agent's
+  frame (x ahead, y to the left) in ML-Agents' range [-1, 1], times v0, no action masks,
+  and an entry without 2 finite values replaced by (0, 0) (stay);
 - observations: one rank-1 float observation of the preset's size (96 for ``default``,
   90 for ``paper``), named after the preset, dimension property NONE;
 - action masks: 6 bools per deciding agent, True = unavailable; a0 is masked in

@@ -27,7 +27,7 @@ from ..sim.spawning import SpawnError
 from ..sim.world import StepBatch, World
 from . import side_channels as sc
 from .communicator import TRAINER_MAX_RECEIVE_BYTES, Communicator
-from .messages import ActionError, AgentInfoWriter, initialization_output, read_actions
+from .messages import ActionError, AgentInfoWriter, initialization_output, read_actions, read_velocities
 from .proto import command_pb2, training_analytics_pb2, unity_rl_input_pb2
 from .settings import MAX_SEED, EnvSettings, ParameterError, apply_parameter, parameter_keys
 
@@ -145,7 +145,10 @@ class Player:
         except (ValueError, SpawnError) as exc:
             return str(exc)
         spec = world.spec
-        writer = AgentInfoWriter(self._behavior_name, settings.config.observation, spec.observation_size)
+        velocity = settings.config.action_mode == "velocity"
+        writer = AgentInfoWriter(
+            self._behavior_name, settings.config.observation, spec.observation_size, velocity
+        )
         size = writer.output(batch).ByteSize()
         if size * _STEP_GROWTH > TRAINER_MAX_RECEIVE_BYTES:
             return (
@@ -153,7 +156,10 @@ class Player:
                 f"{TRAINER_MAX_RECEIVE_BYTES} bytes mlagents_envs receives"
             )
         if warm_up:
-            world.step(np.full(spec.total_agents, 2 if settings.config.mask_a0 else 0))
+            if velocity:
+                world.step(np.zeros((spec.total_agents, 2)))
+            else:
+                world.step(np.full(spec.total_agents, 2 if settings.config.mask_a0 else 0))
         self._world, self._writer, self._accepted = world, writer, settings
         self._first_batch = batch
         return ""
@@ -196,21 +202,27 @@ class Player:
 
     def step(self, rl_input: unity_rl_input_pb2.UnityRLInputProto) -> StepBatch:
         """Apply the trainer's actions (one per deciding agent, agent-id order)."""
-        assert self._world is not None and self._previous is not None
+        world, previous = self._world, self._previous
+        assert world is not None and previous is not None
+        count, config = world.spec.total_agents, world.config
         try:
-            actions, replaced = read_actions(
-                rl_input, self._behavior_name, self._world.spec.total_agents, self._previous.action_mask
-            )
+            if config.action_mode == "velocity":
+                actions, replaced = read_velocities(rl_input, self._behavior_name, count, config.speed)
+            else:
+                actions, replaced = read_actions(rl_input, self._behavior_name, count, previous.action_mask)
         except ActionError as exc:
             raise PlayerError(str(exc)) from None
         if replaced:
             if not self._replaced_actions:
-                LOG.warning(
-                    "%d action(s) out of range or masked (a0 in pure-RL mode) were replaced by a1 (stay); "
-                    "this warning is given once, the count is logged at close", replaced
+                what = (
+                    "without 2 finite continuous actions were replaced by (0, 0) (stay)"
+                    if config.action_mode == "velocity"
+                    else "out of range or masked (a0 in pure-RL mode) were replaced by a1 (stay)"
                 )
+                once = "this warning is given once, the count is logged at close"
+                LOG.warning("%d action(s) %s; %s", replaced, what, once)
             self._replaced_actions += replaced
-        return self._world.step(actions)
+        return world.step(actions)
 
     # ------------------------------------------------------------------ the link
 
@@ -245,7 +257,7 @@ class Player:
             self._announced = True
             response = communicator.exchange(output)
         if self._replaced_actions:
-            LOG.warning("%d action(s) were replaced by a1 (stay) in all", self._replaced_actions)
+            LOG.warning("%d action(s) were replaced by stay (a1, or (0, 0)) in all", self._replaced_actions)
 
     # ------------------------------------------------------------------ side channels
 

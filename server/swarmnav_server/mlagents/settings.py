@@ -14,7 +14,8 @@ reset); each accepted key overrides one setting from the next reset on
 - ``reward_<term>`` for each `RewardConfig` term: ``reward_navigation``, ``reward_step``, ...
 
 ``ray_count`` and the observation preset are not parameters: they change the
-observation's shape, which ML-Agents fixes when the behavior first appears.
+observation's shape, which ML-Agents fixes when the behavior first appears; nor is
+``action_mode`` (``--action-mode``), which fixes the action spec likewise.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ NOT_PARAMETERS = {
     "observation": "it changes the observation's shape, fixed when the behavior first appears",
     "turn_unit": "a name, not a number (turn_rate is read in the configured unit)",
     "rewards": "set term by term as reward_<term>",
+    "action_mode": "it changes the action spec, fixed when the behavior first appears (--action-mode)",
 }
 
 
