@@ -192,3 +192,20 @@ def test_the_world_step_takes_velocities_in_each_agent_s_frame():
         np.testing.assert_allclose(moved[ongoing], toward[ongoing], atol=1e-5)  # v0 = 1 toward it
     with pytest.raises(ValueError, match=r"^velocities: expected shape \(6, 2\)"):
         velocity.step(np.zeros(N, np.int64))
+
+
+def test_a_watched_velocity_session_gives_its_observer_no_action_indices():
+    """The viewer's feed reads observer actions as indices: velocity steps pass None."""
+    from swarmnav_server.service.requests import reset_params
+    from swarmnav_server.service.sessions import Session
+    from swarmnav_server.service.spec import Limits
+
+    params = reset_params(
+        pb.ResetRequest(**SMALL, config=VELOCITY), builtin_scenarios(), WorldConfig(), Limits()
+    )
+    session = Session("s")
+    seen: list = []
+    session.observer = lambda world, batch, actions, step: seen.append((actions, step))
+    session.reset(params, pb.ResetResponse())
+    session.step(velocity_request("s", np.ones((N, 2))).actions, pb.StepBatch())
+    assert seen == [(None, 0), (None, 1)]
