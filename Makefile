@@ -24,7 +24,7 @@ PODMAN_PACKAGES := podman runc debootstrap
 PODMAN_COMPOSE := podman-compose==1.6.0
 IMAGE_TEST_TIMEOUT_S := 2400
 
-.PHONY: install test test-images lint proto bench train clean
+.PHONY: install test test-images lint proto proto-baseline bench train clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -56,17 +56,23 @@ $(CHROMIUM):
 
 install: $(STAMP) $(NODE_STAMP) $(NODE_CLIENT_STAMP)
 
-# The commit whose swarmnav.v1 protos `buf breaking` compares against: every later change to
-# the contract must be additive (the commit before the velocity action mode was added).
+# The swarmnav.v1 protos `buf breaking` compares against, as a buf image committed beside them
+# (so a shallow clone can check it): every later change to the contract must be additive. Made
+# from the commit before the velocity action mode with `make proto-baseline`.
 PROTO_BASELINE := 554641758e716681031ad5846495d1b21ad35dbe
+PROTO_BASELINE_IMAGE := proto/baseline-v1.binpb
 
 # ruff, the import layers (import-linter's contracts in pyproject.toml), the protos (style, and no
-# breaking change since PROTO_BASELINE: needs the git history, not a shallow clone).
+# breaking change since PROTO_BASELINE_IMAGE).
 lint: install
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/lint-imports
 	node_modules/.bin/buf lint
-	node_modules/.bin/buf breaking --against '.git#ref=$(PROTO_BASELINE)'
+	node_modules/.bin/buf breaking proto --against $(PROTO_BASELINE_IMAGE)
+
+# Rebuilds PROTO_BASELINE_IMAGE from the commit PROTO_BASELINE (needs the git history).
+proto-baseline: install
+	node_modules/.bin/buf build '.git#ref=$(PROTO_BASELINE)' --path proto/swarmnav -o $(PROTO_BASELINE_IMAGE)
 
 proto: install
 	$(PY) scripts/generate_proto.py

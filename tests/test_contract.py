@@ -30,8 +30,9 @@ def test_proto_passes_buf_lint():
 
 
 def test_proto_has_no_breaking_change_since_the_pinned_commit():
-    """`make lint`'s check: swarmnav.v1 changes only additively after PROTO_BASELINE."""
-    found = re.search(r"^PROTO_BASELINE := ([0-9a-f]{40})$", (ROOT / "Makefile").read_text(), re.M)
-    assert found, "the Makefile pins PROTO_BASELINE to a full commit id"
-    result = _buf("breaking", "--against", f".git#ref={found[1]}")
+    """`make lint`'s check: swarmnav.v1 changes only additively after the committed baseline image."""
+    found = re.search(r"^PROTO_BASELINE_IMAGE := (\S+)$", (ROOT / "Makefile").read_text(), re.M)
+    assert found, "the Makefile names PROTO_BASELINE_IMAGE"
+    assert (ROOT / found[1]).is_file(), found[1]
+    result = _buf("breaking", "proto", "--against", found[1])
     assert result.returncode == 0, result.stdout + result.stderr
