@@ -9,6 +9,7 @@ from typing import Any, Literal
 
 OBSERVATION_PRESETS = ("default", "paper")
 TURN_UNITS = ("degrees", "radians")
+A0_MODES = ("path", "orca")  # how a0 moves: follow the navmesh path, or ORCA toward its next waypoint
 #: The largest length a config may hold (the largest arena side): anything longer means
 #: nothing and overflows squared distances.
 MAX_LENGTH = 100_000.0
@@ -55,6 +56,7 @@ class WorldConfig:
     mask_a0: bool = False  # the "pure RL" baseline: a0 is not offered
     mask_blocked_moves: bool = False  # mask a2 / a5 where they would hit a static obstacle
     mask_contact_moves: bool = False  # mask a0 / a2 / a5 that could end in contact with an agent
+    a0_mode: Literal["path", "orca"] = "path"  # a0 follows the path, or moves by ORCA toward its waypoint
     nav_margin: float = 0.05  # extra inflation of obstacles for the navmesh, beyond r
     min_trip_length: float = 5.0  # shortest start-to-goal path a sampler accepts
     rewards: RewardConfig = field(default_factory=RewardConfig)
@@ -72,9 +74,7 @@ class WorldConfig:
         if self.turn_unit not in TURN_UNITS:
             raise ConfigError(f"turn_unit: must be one of {TURN_UNITS}, got {self.turn_unit!r}")
         if self.observation not in OBSERVATION_PRESETS:
-            raise ConfigError(
-                f"observation: must be one of {OBSERVATION_PRESETS}, got {self.observation!r}"
-            )
+            raise ConfigError(f"observation: must be one of {OBSERVATION_PRESETS}, got {self.observation!r}")
         if not isinstance(self.max_trial_steps, int) or self.max_trial_steps < 1:
             raise ConfigError(f"max_trial_steps: must be an integer >= 1, got {self.max_trial_steps!r}")
         if not isinstance(self.ray_count, int) or not 1 <= self.ray_count <= 360:
@@ -85,6 +85,12 @@ class WorldConfig:
             and self.safe_distance > 0
         ):
             raise ConfigError(f"safe_distance: must be a finite number > 0, got {self.safe_distance!r}")
+        if self.a0_mode not in A0_MODES:
+            raise ConfigError(f"a0_mode: must be one of {A0_MODES}, got {self.a0_mode!r}")
+        if self.a0_mode == "orca" and self.mask_contact_moves is True:
+            raise ConfigError(
+                "a0_mode: 'orca' cannot be combined with mask_contact_moves, which judges a0 on its path move"
+            )
         for name in ("mask_a0", "mask_blocked_moves", "mask_contact_moves"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name}: must be a boolean, got {getattr(self, name)!r}")

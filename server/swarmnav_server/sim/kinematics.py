@@ -112,23 +112,71 @@ def apply_velocities(
     waypoint). ``moved`` and ``velocity`` get the distance moved, as for a0.
     """
     for a in range(positions.shape[0]):
-        vx, vy = velocities[a, 0], velocities[a, 1]
-        length = np.sqrt(vx * vx + vy * vy)
-        positions[a, 0] += vx
-        positions[a, 1] += vy
-        moved[a] = length
-        velocity[a] = length
-        if length > 0.0:
-            headings[a] = np.arctan2(vy, vx)
+        if move_by_velocity(
+            a, positions, headings, velocities, waypoints, waypoint_count, waypoint_next, speed, moved,
+            velocity,
+        ):  # fmt: skip
             deviated[a] = True
-        k = waypoint_next[a]
-        while k < waypoint_count[a] - 1:
-            dx = waypoints[a, k, 0] - positions[a, 0]
-            dy = waypoints[a, k, 1] - positions[a, 1]
-            if dx * dx + dy * dy > speed * speed:
-                break
-            k += 1
-        waypoint_next[a] = k
+
+
+@nb.njit(cache=True, inline="always")
+def move_by_velocity(
+    a: int,
+    positions: np.ndarray,
+    headings: np.ndarray,
+    velocities: np.ndarray,
+    waypoints: np.ndarray,
+    waypoint_count: np.ndarray,
+    waypoint_next: np.ndarray,
+    speed: float,
+    moved: np.ndarray,
+    velocity: np.ndarray,
+) -> bool:
+    """`apply_velocities` for agent ``a`` alone, without marking it deviated; returns
+    whether it moved."""
+    vx, vy = velocities[a, 0], velocities[a, 1]
+    length = np.sqrt(vx * vx + vy * vy)
+    positions[a, 0] += vx
+    positions[a, 1] += vy
+    moved[a] = length
+    velocity[a] = length
+    if length > 0.0:
+        headings[a] = np.arctan2(vy, vx)
+    k = waypoint_next[a]
+    while k < waypoint_count[a] - 1:
+        dx = waypoints[a, k, 0] - positions[a, 0]
+        dy = waypoints[a, k, 1] - positions[a, 1]
+        if dx * dx + dy * dy > speed * speed:
+            break
+        k += 1
+    waypoint_next[a] = k
+    return length > 0.0
+
+
+@nb.njit(cache=True)
+def current_velocities(
+    headings: np.ndarray, velocity: np.ndarray, actions: np.ndarray, speed: float
+) -> np.ndarray:
+    """(A, 2): each agent's current velocity as a step with ORCA-backed a0 reads it (compiled).
+
+    An agent that chose a0 moves at its last step's velocity, ``velocity`` along its
+    heading (as `policies.OrcaPolicy` reads it); any other agent at the displacement its
+    action makes this step: ``speed`` along its heading for a2, against it for a5, 0 for
+    a1, a3 and a4.
+    """
+    out = np.zeros((headings.shape[0], 2))
+    for a in range(headings.shape[0]):
+        act = actions[a]
+        if act == NAVIGATE:
+            v = velocity[a]
+        elif act == FORWARD:
+            v = speed
+        elif act == BACKWARD:
+            v = -speed
+        else:
+            continue
+        out[a, 0], out[a, 1] = v * np.cos(headings[a]), v * np.sin(headings[a])
+    return out
 
 
 MOVES = (NAVIGATE, FORWARD, BACKWARD)  # the actions that change an agent's position

@@ -353,9 +353,12 @@ def _agent_line(
     velocity_x: float,
     velocity_y: float,
     params: OrcaParams,
+    share: float,
 ) -> int:
     """Add the ORCA line for a neighbour at relative position (rx, ry) and relative
-    velocity (vx, vy) = own - theirs, the agent moving at ``velocity``; returns the count."""
+    velocity (vx, vy) = own - theirs, the agent moving at ``velocity``, taking ``share`` of
+    the change (1/2 toward a neighbour that reciprocates, 1 toward one that does not);
+    returns the count."""
     combined = 2.0 * params.radius
     cc = combined * combined
     dist = rx * rx + ry * ry
@@ -386,7 +389,7 @@ def _agent_line(
         ux, uy = wx / w, wy / w
         ldx, ldy = uy, -ux
         ux, uy = (combined * inv - w) * ux, (combined * inv - w) * uy
-    return _add_line(lines, k, velocity_x + 0.5 * ux, velocity_y + 0.5 * uy, ldx, ldy)
+    return _add_line(lines, k, velocity_x + share * ux, velocity_y + share * uy, ldx, ldy)
 
 
 # ----------------------------------------------------------------- every agent
@@ -419,8 +422,27 @@ def orca_velocities(
         static: the worlds' static segments (`World.static`).
         params: `OrcaParams`.
     """
+    everyone = np.ones(positions.shape[0] * positions.shape[1], np.bool_)
+    return orca_velocities_of(positions, velocities, preferred, static, params, everyone)
+
+
+@nb.njit(cache=True, nogil=True)
+def orca_velocities_of(
+    positions: np.ndarray,
+    velocities: np.ndarray,
+    preferred: np.ndarray,
+    static: StaticArrays,
+    params: OrcaParams,
+    active: np.ndarray,
+) -> np.ndarray:
+    """`orca_velocities` for the ``active`` (A,) agents only (the others' rows are 0).
+
+    Every agent is a neighbour, moving at its ``velocities`` row; an active agent takes half
+    the responsibility toward an active neighbour (which runs ORCA too and reciprocates)
+    and all of it toward an inactive one, which keeps its velocity (compiled).
+    """
     n_worlds, n = positions.shape[0], positions.shape[1]
-    out = np.empty((n_worlds * n, 2))
+    out = np.zeros((n_worlds * n, 2))
     k_max = params.max_neighbours
     most_segments = 0
     for w in range(n_worlds):
@@ -437,6 +459,8 @@ def orca_velocities(
     for w in range(n_worlds):
         for i in range(n):
             a = w * n + i
+            if not active[a]:
+                continue
             x, y = positions[w, i, 0], positions[w, i, 1]
             vx, vy = velocities[a, 0], velocities[a, 1]
             # Static segments within reach, nearest first, each seen from the agent's side.
@@ -492,7 +516,7 @@ def orca_velocities(
                 j = b - w * n
                 k = _agent_line(
                     lines, k, positions[w, j, 0] - x, positions[w, j, 1] - y, vx - velocities[b, 0],
-                    vy - velocities[b, 1], vx, vy, params,
+                    vy - velocities[b, 1], vx, vy, params, 0.5 if active[b] else 1.0,
                 )  # fmt: skip
             out[a, 0], out[a, 1] = _solve(
                 lines, k, obstacle_count, params.max_speed, preferred[a, 0], preferred[a, 1], projected

@@ -2,12 +2,15 @@
 
 One `step` applies every agent's action, then, in this order (paper §3.2, §4.1):
 
-1. kinematics (a0 follows the agent's cached navmesh path; see `kinematics`);
+1. kinematics (a0 follows the agent's cached navmesh path, see `kinematics`; with
+   ``a0_mode: orca`` it moves by ORCA's velocity toward the path's next waypoint instead,
+   see `_advance_a0_orca` and docs/orca.md);
 2. contacts: centres of two agents closer than d_safe → both COLLIDED_AGENT; a disc
    swept closer than r to a static edge → COLLIDED_STATIC (static wins if both). The
-   sweep covers the last straight piece of the step's motion: all of it for a2 / a5,
-   and for an a0 move that turned at waypoints the piece from the last waypoint (the
-   earlier pieces lie on the navmesh path, which keeps clear of obstacles);
+   sweep covers the last straight piece of the step's motion: all of it for a2 / a5
+   (and an ORCA-backed a0), and for an a0 move that turned at waypoints the piece from
+   the last waypoint (the earlier pieces lie on the navmesh path, which keeps clear of
+   obstacles);
 3. arrival: centre within ``arrival_radius`` of the goal, and no collision → ARRIVED;
 4. timeout: the trial reached T steps without ending otherwise → TIMEOUT (interrupted);
 5. rewards: the step penalty, r0 for choosing a0, the arrival or collision term, and
@@ -29,6 +32,7 @@ trials, as ML-Agents agents do.
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -50,12 +54,15 @@ from .kinematics import (
     STAY,
     apply_actions,
     apply_velocities,
+    current_velocities,
+    move_by_velocity,
     move_ends,
 )
 from .layout import Layout
 from .metrics import TRIAL_DTYPE, Outcome
 from .navmesh import NavMesh
 from .observation import ObservationField, encode_observations, observation_layout, observation_size
+from .orca import OrcaConfig, OrcaParams, orca_velocities_of, preferred_velocities
 from .scenario import Scenario
 from .sensors import _cast_rays, ray_basis
 from .spatial import StaticIndex
@@ -186,6 +193,45 @@ def _advance_by_velocity(
         state.waypoint_next, params.speed, state.moved, state.velocity, state.deviated,
     )  # fmt: skip
     return _judge(state, step.actions, static, params)
+
+
+@nb.njit(cache=True)
+def _advance_a0_orca(
+    state: AgentState, step: StepArrays, static: StaticArrays, params: StepParams, orca: OrcaParams
+) -> int:
+    """`_advance` with ``a0_mode: orca``: the agents that chose a0 move by ORCA's velocity
+    toward their next waypoint (clipped to |v| <= v0, moved and swept straight, as
+    `step_velocities` moves them, but still on their path), avoiding every other agent at
+    its `kinematics.current_velocities` and the static edges; the other actions as ever."""
+    total = state.headings.size
+    n = params.agent_count
+    actions = step.actions
+    navigating = actions == NAVIGATE
+    positions = state.positions
+    current = current_velocities(state.headings, state.velocity, actions, params.speed)
+    preferred = preferred_velocities(
+        positions, state.goals, state.waypoints, state.waypoint_count, state.waypoint_next, orca.max_speed
+    )
+    chosen = orca_velocities_of(
+        positions.reshape(total // n, n, 2), current, preferred, static, orca, navigating
+    )
+    velocities = step.velocities
+    for a in range(total):  # clipped as `World._as_velocities` clips
+        norm = math.hypot(chosen[a, 0], chosen[a, 1])
+        scale = params.speed / norm if norm > params.speed else 1.0
+        velocities[a, 0], velocities[a, 1] = chosen[a, 0] * scale, chosen[a, 1] * scale
+    state.previous[:] = positions
+    apply_actions(
+        positions, state.headings, np.where(navigating, STAY, actions), state.waypoints, state.waypoint_count,
+        state.waypoint_next, params.speed, params.turn_rate, state.moved, state.velocity, state.deviated,
+    )  # fmt: skip
+    for a in range(total):
+        if navigating[a]:
+            move_by_velocity(
+                a, positions, state.headings, velocities, state.waypoints, state.waypoint_count,
+                state.waypoint_next, params.speed, state.moved, state.velocity,
+            )  # fmt: skip
+    return _judge(state, actions, static, params)
 
 
 @nb.njit(cache=True)
@@ -332,6 +378,26 @@ def _velocity_step_kernel(
     (`kinematics.apply_velocities`); ``step.actions`` (all a1) only keeps r0 out of the
     rewards. Nothing to check or replan: returns trials ended."""
     ended = _advance_by_velocity(state, step, static, params)
+    return _finish_step(ended, state, step, closed, static, params, sense, restart, status)
+
+
+@nb.njit(cache=True, nogil=True)
+def _a0_orca_step_kernel(
+    state: AgentState,
+    step: StepArrays,
+    closed: ClosedTrials,
+    static: StaticArrays,
+    params: StepParams,
+    sense: SenseParams,
+    restart: RestartState,
+    status: np.ndarray,
+    orca: OrcaParams,
+) -> int:
+    """`_step_kernel` with ``a0_mode: orca`` (`_advance_a0_orca`); ``orca``: ORCA's parameters."""
+    code = _check_actions(step.actions, state.deviated, step.action_mask)
+    if code != 0:
+        return code
+    ended = _advance_a0_orca(state, step, static, params, orca)
     return _finish_step(ended, state, step, closed, static, params, sense, restart, status)
 
 
@@ -557,6 +623,13 @@ class World:
         self._actions = np.zeros(total, dtype=np.int64)  # the step's actions, as the kernels read them
         self._velocities = np.zeros((total, 2))  # the step's velocities (`step_velocities`)
         self._still = np.full(total, STAY, dtype=np.int64)  # the actions of a velocity step
+        #: The kernel of `step` and what it takes after the common arguments: ORCA's
+        #: parameters (the `OrcaConfig` defaults) with ``a0_mode: orca``.
+        self._action_kernel: Any = _step_kernel
+        self._extra_args: dict[Any, tuple] = {}
+        if self.config.a0_mode == "orca":
+            self._action_kernel = _a0_orca_step_kernel
+            self._extra_args[_a0_orca_step_kernel] = (OrcaConfig().params(self.config),)
         #: `_resolve(kernel, ...)` of each step kernel used since the last reset or new waypoint
         #: buffer, and the same per chunk.
         self._step_calls: dict[Any, Callable[..., int]] = {}
@@ -599,8 +672,13 @@ class World:
         # One world's pools and rules per world; the step kernel's also has the slots' pairs.
         self._restarts = [
             RestartState.of(
-                self._pools[w], np.zeros(0, dtype=np.int64), self._pending, self._separation2[w],
-                cfg.min_trip_length, cfg.arrival_radius, self._planners[w],
+                self._pools[w],
+                np.zeros(0, dtype=np.int64),
+                self._pending,
+                self._separation2[w],
+                cfg.min_trip_length,
+                cfg.arrival_radius,
+                self._planners[w],
             )  # fmt: skip
             for w in range(w_count)
         ]
@@ -644,7 +722,7 @@ class World:
         """Advance every world by one step; ``actions`` holds one int per agent id."""
         if not self._ready:
             raise RuntimeError("step() called before reset()")
-        return self._step_with(_step_kernel, self._as_actions(actions))
+        return self._step_with(self._action_kernel, self._as_actions(actions))
 
     def step_velocities(self, velocities: np.ndarray) -> StepBatch:
         """Advance every world by one step in which each agent moves by its own velocity.
@@ -666,7 +744,8 @@ class World:
         return self._step_with(_velocity_step_kernel, self._still)
 
     def _step_with(self, kernel: Any, acts: np.ndarray) -> StepBatch:
-        """One step by ``kernel`` (`_step_kernel` or `_velocity_step_kernel`) on ``acts``."""
+        """One step by ``kernel`` (`_step_kernel`, `_a0_orca_step_kernel` or
+        `_velocity_step_kernel`) on ``acts``."""
         if len(self._chunk_bounds) > 1:
             return self._step_chunks(kernel, acts)
         total = len(self._all)
@@ -678,7 +757,7 @@ class World:
         while True:
             args = (
                 self._agents, step, self._closed, self._static, self._step_params, self._sense_params,
-                self._restart, status,
+                self._restart, status, *self._extra_args.get(kernel, ()),
             )  # fmt: skip
             call = self._step_calls.get(kernel)
             if call is None:  # after a reset, or a new waypoint buffer
@@ -732,7 +811,7 @@ class World:
         obs = np.empty((total, self.spec.observation_size), dtype=np.float32)
         seen = np.empty(total, dtype=np.int32)
         rewards = np.empty(total, dtype=np.float32)
-        while kernel is _step_kernel:
+        while kernel is not _velocity_step_kernel:
             code = _check_actions(acts, self._agents.deviated, self._mask)
             if code == INVALID_ACTIONS:
                 raise self._action_error(acts)
@@ -742,9 +821,15 @@ class World:
         step = StepArrays(acts, self._mask, obs, seen, rewards, self._velocities)
         calls = [
             (
-                chunk(self._agents, w0, w1, n), chunk(step, w0, w1, n), chunk(self._closed, w0, w1, n),
-                chunk(self._static, w0, w1, n), self._step_params, self._sense_params, self._restart,
+                chunk(self._agents, w0, w1, n),
+                chunk(step, w0, w1, n),
+                chunk(self._closed, w0, w1, n),
+                chunk(self._static, w0, w1, n),
+                self._step_params,
+                self._sense_params,
+                self._restart,
                 np.zeros(3, np.int64),
+                *self._extra_args.get(kernel, ()),
             )  # fmt: skip
             for w0, w1 in self._chunk_bounds
         ]
@@ -772,8 +857,12 @@ class World:
             self._start_trials(int(w), ended[worlds == w] % n)
         calls = [
             (
-                self._all[: (w1 - w0) * n], chunk(self._agents, w0, w1, n), chunk(self._static, w0, w1, n),
-                self._sense_params, obs[w0 * n : w1 * n], seen[w0 * n : w1 * n],
+                self._all[: (w1 - w0) * n],
+                chunk(self._agents, w0, w1, n),
+                chunk(self._static, w0, w1, n),
+                self._sense_params,
+                obs[w0 * n : w1 * n],
+                seen[w0 * n : w1 * n],
             )  # fmt: skip
             for (w0, w1), count in zip(self._chunk_bounds, counts, strict=True)
             if count
