@@ -16,6 +16,12 @@ class Outcome(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     OUTCOME_COLLIDED_STATIC: _ClassVar[Outcome]
     OUTCOME_TIMEOUT: _ClassVar[Outcome]
 
+class A0Mode(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    A0_MODE_UNSPECIFIED: _ClassVar[A0Mode]
+    A0_MODE_PATH: _ClassVar[A0Mode]
+    A0_MODE_ORCA: _ClassVar[A0Mode]
+
 class TurnUnit(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
     TURN_UNIT_UNSPECIFIED: _ClassVar[TurnUnit]
@@ -32,6 +38,9 @@ OUTCOME_ARRIVED: Outcome
 OUTCOME_COLLIDED_AGENT: Outcome
 OUTCOME_COLLIDED_STATIC: Outcome
 OUTCOME_TIMEOUT: Outcome
+A0_MODE_UNSPECIFIED: A0Mode
+A0_MODE_PATH: A0Mode
+A0_MODE_ORCA: A0Mode
 TURN_UNIT_UNSPECIFIED: TurnUnit
 TURN_UNIT_DEGREES: TurnUnit
 TURN_UNIT_RADIANS: TurnUnit
@@ -54,7 +63,7 @@ class RewardConfig(_message.Message):
     def __init__(self, navigation: _Optional[float] = ..., collision: _Optional[float] = ..., arrival: _Optional[float] = ..., step: _Optional[float] = ..., crowding: _Optional[float] = ...) -> None: ...
 
 class WorldConfig(_message.Message):
-    __slots__ = ("agent_radius", "speed", "turn_rate", "turn_unit", "max_trial_steps", "safe_distance", "arrival_radius", "ray_count", "ray_range", "observation", "mask_a0", "nav_margin", "min_trip_length", "rewards", "mask_blocked_moves", "mask_contact_moves")
+    __slots__ = ("agent_radius", "speed", "turn_rate", "turn_unit", "max_trial_steps", "safe_distance", "arrival_radius", "ray_count", "ray_range", "observation", "mask_a0", "nav_margin", "min_trip_length", "rewards", "mask_blocked_moves", "mask_contact_moves", "a0_mode")
     AGENT_RADIUS_FIELD_NUMBER: _ClassVar[int]
     SPEED_FIELD_NUMBER: _ClassVar[int]
     TURN_RATE_FIELD_NUMBER: _ClassVar[int]
@@ -71,6 +80,7 @@ class WorldConfig(_message.Message):
     REWARDS_FIELD_NUMBER: _ClassVar[int]
     MASK_BLOCKED_MOVES_FIELD_NUMBER: _ClassVar[int]
     MASK_CONTACT_MOVES_FIELD_NUMBER: _ClassVar[int]
+    A0_MODE_FIELD_NUMBER: _ClassVar[int]
     agent_radius: float
     speed: float
     turn_rate: float
@@ -87,7 +97,8 @@ class WorldConfig(_message.Message):
     rewards: RewardConfig
     mask_blocked_moves: bool
     mask_contact_moves: bool
-    def __init__(self, agent_radius: _Optional[float] = ..., speed: _Optional[float] = ..., turn_rate: _Optional[float] = ..., turn_unit: _Optional[_Union[TurnUnit, str]] = ..., max_trial_steps: _Optional[int] = ..., safe_distance: _Optional[float] = ..., arrival_radius: _Optional[float] = ..., ray_count: _Optional[int] = ..., ray_range: _Optional[float] = ..., observation: _Optional[_Union[ObservationPreset, str]] = ..., mask_a0: _Optional[bool] = ..., nav_margin: _Optional[float] = ..., min_trip_length: _Optional[float] = ..., rewards: _Optional[_Union[RewardConfig, _Mapping]] = ..., mask_blocked_moves: _Optional[bool] = ..., mask_contact_moves: _Optional[bool] = ...) -> None: ...
+    a0_mode: A0Mode
+    def __init__(self, agent_radius: _Optional[float] = ..., speed: _Optional[float] = ..., turn_rate: _Optional[float] = ..., turn_unit: _Optional[_Union[TurnUnit, str]] = ..., max_trial_steps: _Optional[int] = ..., safe_distance: _Optional[float] = ..., arrival_radius: _Optional[float] = ..., ray_count: _Optional[int] = ..., ray_range: _Optional[float] = ..., observation: _Optional[_Union[ObservationPreset, str]] = ..., mask_a0: _Optional[bool] = ..., nav_margin: _Optional[float] = ..., min_trip_length: _Optional[float] = ..., rewards: _Optional[_Union[RewardConfig, _Mapping]] = ..., mask_blocked_moves: _Optional[bool] = ..., mask_contact_moves: _Optional[bool] = ..., a0_mode: _Optional[_Union[A0Mode, str]] = ...) -> None: ...
 
 class ObservationField(_message.Message):
     __slots__ = ("name", "offset", "size", "low", "high", "description")
