@@ -27,7 +27,7 @@ def test_every_world_config_field_is_on_the_wire_by_its_name():
 
 def test_enum_config_fields_take_the_dataclass_values():
     types = typing.get_type_hints(WorldConfig)
-    assert set(spec.ENUM_CONFIG_FIELDS) == {"turn_unit", "observation"}
+    assert set(spec.ENUM_CONFIG_FIELDS) == {"turn_unit", "observation", "a0_mode"}
     for name, codes in spec.ENUM_CONFIG_FIELDS.items():
         assert tuple(codes.values()) == typing.get_args(types[name]), name
     assert spec.ENUM_CONFIG_FIELDS["turn_unit"][pb.TURN_UNIT_RADIANS] == "radians"
@@ -55,7 +55,7 @@ def test_default_config_round_trips_with_every_field_set():
     back = world_config_from_proto(message, WorldConfig())
     assert back.replace(safe_distance=None) == WorldConfig()
     assert back.collision_distance == WorldConfig().collision_distance
-    other = WorldConfig(turn_unit="radians", observation="paper", mask_a0=True, ray_count=12)
+    other = WorldConfig(turn_unit="radians", observation="paper", mask_a0=True, ray_count=12, a0_mode="orca")
     assert world_config_from_proto(spec.world_config_to_proto(other), WorldConfig()) == other.replace(
         safe_distance=other.collision_distance
     )
