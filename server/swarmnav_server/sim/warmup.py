@@ -28,12 +28,19 @@ def warm_up_kernels() -> float:
 
     The paths: one world (restarts inside the step kernel), two worlds (restarts from
     Python), two worlds on two threads (chunked stepping), the blocked- and contact-move masks,
-    `World.place` and `NavMesh.locate`.
+    ORCA-backed a0 (``a0_mode: orca``), `World.place` and `NavMesh.locate`.
     """
     began = time.perf_counter()
     basic = builtin_scenarios()["basic"]
-    for world_count, threads in ((1, 1), (2, 1), (2, 2)):
-        world = World(basic, _WARM_UP_CONFIG, _WARM_UP_AGENTS, world_count, seed=0, threads=threads)
+    orca = _WARM_UP_CONFIG.replace(mask_contact_moves=False, a0_mode="orca")
+    for world_count, threads, config in (
+        (1, 1, _WARM_UP_CONFIG),
+        (2, 1, _WARM_UP_CONFIG),
+        (2, 2, _WARM_UP_CONFIG),
+        (1, 1, orca),
+        (2, 2, orca),
+    ):
+        world = World(basic, config, _WARM_UP_AGENTS, world_count, seed=0, threads=threads)
         batch = world.reset()
         for _ in range(_WARM_UP_STEPS):
             batch = world.step(np.zeros(len(batch.decision_agents), dtype=np.int64))
