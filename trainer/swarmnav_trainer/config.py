@@ -87,6 +87,11 @@ class ModelConfig:
     a0_prior: float = setting(
         3.0, "initial logit of a0 over the other actions: training starts near the navigate policy"
     )
+    action_head: Literal["categorical", "gaussian"] = setting(
+        "categorical",
+        "categorical: one of the six actions (the paper's); gaussian: a velocity (vx, vy) from a "
+        "diagonal Gaussian with a learned, state-independent log-std (for sessions in velocity mode)",
+    )
 
 
 @dataclass
@@ -315,8 +320,23 @@ def validate(config: TrainConfig) -> None:
         raise ConfigError("run.seed and run.torch_threads: must be >= 0")
     if config.env.reset_every < 0:
         raise ConfigError(f"env.reset_every: must be >= 0, got {config.env.reset_every!r}")
+    validate_action_head(config)
     validate_mixture(config.env)
     validate_validation(config.validation)
+
+
+def validate_action_head(config: TrainConfig) -> None:
+    """A Gaussian head acts in velocity mode, a categorical one in discrete mode: when
+    ``env.world.action_mode`` is set, ``model.action_head`` must fit it."""
+    mode = config.env.world.get("action_mode")
+    if mode is None:
+        return
+    fits = "gaussian" if mode == "velocity" else "categorical"
+    if config.model.action_head != fits:
+        head = config.model.action_head
+        raise ConfigError(
+            f"model.action_head: {head!r} does not act in env.world.action_mode {_show(mode)} (use {fits!r})"
+        )
 
 
 MAX_AGENTS = 10_000  # N of one world, as validation.scenarios allows

@@ -1,11 +1,12 @@
-"""The policy shared by every agent: a masked categorical actor and a value critic."""
+"""The policy shared by every agent: an actor (a masked categorical head over the six
+actions, or a diagonal Gaussian head over a velocity) and a value critic."""
 
 from __future__ import annotations
 
 import numpy as np
 import torch
 from torch import nn
-from torch.distributions import Categorical
+from torch.distributions import Categorical, Normal
 
 from .config import ModelConfig
 
@@ -64,24 +65,60 @@ def _init(layer: nn.Linear, gain: float) -> nn.Linear:
     return layer
 
 
+ACTION_HEADS = ("categorical", "gaussian")
+VELOCITY_SIZE = 2  # a Gaussian head's action: the velocity (vx, vy)
+
+
+def action_size(config: ModelConfig) -> int:
+    """The length of one action vector for ``config``'s head: `VELOCITY_SIZE` for a Gaussian
+    head, 0 (action ids) for a categorical one.
+
+    Once sessions report their action mode in the behaviour spec (a continuous action
+    size in velocity mode), the trainer should take the size from the spec and refuse a
+    head that does not fit it; until then the head is the config's choice.
+    """
+    return VELOCITY_SIZE if config.action_head == "gaussian" else 0
+
+
 class ActorCritic(nn.Module):
-    """Separate policy and value MLPs over one agent's observation."""
+    """Separate policy and value MLPs over one agent's observation.
+
+    With ``config.action_head`` = ``categorical`` (the paper's) the actor gives one logit per
+    action (``action_count`` of them; a0 first, its bias ``a0_prior``) and actions are
+    int64 ids. With ``gaussian`` it gives the mean of a diagonal Gaussian over an
+    ``action_count``-vector (a velocity: `VELOCITY_SIZE`), whose log-std is one learned
+    parameter per dimension, the same for every observation (as CleanRL's
+    ``ppo_continuous_action.py`` and ML-Agents); actions are float32 rows, the action mask
+    is not read, and the world clips them to |v| <= v0.
+    """
 
     def __init__(self, observation_size: int, action_count: int, config: ModelConfig) -> None:
         super().__init__()
         self.observation_size = observation_size
         self.action_count = action_count
+        self.action_head = config.action_head
+        self.continuous = config.action_head == "gaussian"
         self.actor = mlp(observation_size, action_count, config, head_gain=0.01)
-        with torch.no_grad():
-            self.actor[-1].bias[0] = config.a0_prior  # a0 = NAVIGATE, the first action
+        if not self.continuous:
+            with torch.no_grad():
+                self.actor[-1].bias[0] = config.a0_prior  # a0 = NAVIGATE, the first action
         self.critic = mlp(observation_size, 1, config, head_gain=1.0)
+        if self.continuous:
+            self.log_std = nn.Parameter(torch.zeros(action_count))
 
     def value(self, obs: torch.Tensor) -> torch.Tensor:
         return self.critic(obs).squeeze(-1)
 
-    def distribution(self, obs: torch.Tensor, action_mask: torch.Tensor) -> Categorical:
-        """Categorical over the allowed actions; masked ones get probability 0."""
+    def distribution(self, obs: torch.Tensor, action_mask: torch.Tensor) -> Categorical | Normal:
+        """Categorical over the allowed actions (masked ones get probability 0), or the
+        Gaussian head's Normal (one per dimension: sum its log-probabilities and entropies)."""
+        if self.continuous:
+            return self._normal(obs)
         return Categorical(logits=self._masked_logits(obs, action_mask))
+
+    def _normal(self, obs: torch.Tensor) -> Normal:
+        mean = self.actor(obs)
+        return Normal(mean, self.log_std.exp().expand_as(mean))
 
     def _masked_logits(self, obs: torch.Tensor, action_mask: torch.Tensor) -> torch.Tensor:
         logits = self.actor(obs)
@@ -97,13 +134,20 @@ class ActorCritic(nn.Module):
         self, obs: torch.Tensor, action_mask: torch.Tensor, generator: torch.Generator | None = None
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Sample actions; returns (actions, log-probabilities, values)."""
+        if self.continuous:
+            normal = self._normal(obs)
+            noise = torch.randn(normal.loc.shape, generator=generator, dtype=normal.loc.dtype)
+            actions = normal.loc + normal.scale * noise
+            return actions, normal.log_prob(actions).sum(-1), self.value(obs)
         log_policy = self._log_policy(obs, action_mask)
         actions = torch.multinomial(log_policy.exp(), 1, generator=generator)
         return actions.squeeze(-1), log_policy.gather(-1, actions).squeeze(-1), self.value(obs)
 
     @torch.no_grad()
     def greedy(self, obs: torch.Tensor, action_mask: torch.Tensor) -> torch.Tensor:
-        """The most probable allowed action of each agent."""
+        """The most probable allowed action of each agent (the Gaussian head's mean)."""
+        if self.continuous:
+            return self.actor(obs)
         logits = self.actor(obs).masked_fill(~action_mask, -torch.inf)
         return logits.argmax(-1)
 
@@ -115,17 +159,26 @@ class ActorCritic(nn.Module):
         temperature: float,
         generator: torch.Generator | None = None,
     ) -> torch.Tensor:
-        """Actions drawn from softmax(logits / temperature) over the allowed ones; 0 = `greedy`,
-        1 = the trained distribution (as `act`)."""
+        """Actions drawn from softmax(logits / temperature) over the allowed ones (the Gaussian
+        head: from its Normal with the std times ``temperature``); 0 = `greedy`, 1 = the
+        trained distribution (as `act`)."""
         if temperature == 0:
             return self.greedy(obs, action_mask)
+        if self.continuous:
+            normal = self._normal(obs)
+            noise = torch.randn(normal.loc.shape, generator=generator, dtype=normal.loc.dtype)
+            return normal.loc + temperature * normal.scale * noise
         logits = self.actor(obs).masked_fill(~action_mask, -torch.inf) / temperature
         return torch.multinomial(torch.softmax(logits, -1), 1, generator=generator).squeeze(-1)
 
     def evaluate(
         self, obs: torch.Tensor, action_mask: torch.Tensor, actions: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Log-probabilities of ``actions``, entropies and values, with gradients."""
+        """Log-probabilities of ``actions``, entropies and values, with gradients (the
+        Gaussian head's summed over the action's dimensions)."""
+        if self.continuous:
+            normal = self._normal(obs)
+            return normal.log_prob(actions).sum(-1), normal.entropy().sum(-1), self.value(obs)
         log_policy = self._log_policy(obs, action_mask)
         log_probs = log_policy.gather(-1, actions.unsqueeze(-1)).squeeze(-1)
         return log_probs, masked_entropy(log_policy, action_mask), self.value(obs)

@@ -12,8 +12,9 @@ import numpy as np
 from swarmnav_server.sim.config import WorldConfig
 from swarmnav_server.sim.evaluation import EvaluationResult, evaluate
 from swarmnav_server.sim.orca import OrcaConfig
-from swarmnav_server.sim.policies import AnyPolicy, make_policy
+from swarmnav_server.sim.policies import AnyPolicy, VelocityPolicy, make_policy
 from swarmnav_server.sim.scenario import Scenario
+from swarmnav_server.sim.world import StepBatch, World
 
 from .stacking import ObservationStack
 from .worlds import trained_world_config
@@ -92,7 +93,8 @@ class CheckpointPolicy:
         if self._restarted is not None:
             self._restarted[rows] = True
 
-    def __call__(self, observations: np.ndarray, action_mask: np.ndarray) -> np.ndarray:
+    def _act(self, observations: np.ndarray, action_mask: np.ndarray) -> np.ndarray:
+        """The model's actions on the stacked ``observations`` (`ActorCritic.sample`)."""
         import torch
 
         if self._stack is None:
@@ -106,6 +108,26 @@ class CheckpointPolicy:
         obs = torch.from_numpy(inputs)
         mask = torch.from_numpy(np.array(action_mask, dtype=bool))
         return self.model.sample(obs, mask, self.temperature, self.generator).numpy()
+
+    def __call__(self, observations: np.ndarray, action_mask: np.ndarray) -> np.ndarray:
+        return self._act(observations, action_mask)
+
+
+class VelocityCheckpointPolicy(CheckpointPolicy, VelocityPolicy):
+    """A trained Gaussian-head model: each agent moves by the mean velocity (temperature 0)
+    or a sample with the std times the temperature; `World.step_velocities` clips it to v0."""
+
+    def velocities(self, world: World, batch: StepBatch | None = None) -> np.ndarray:
+        if batch is None:
+            raise ValueError("batch: a trained policy needs the last step's observations")
+        return self._act(batch.observations, batch.action_mask).astype(np.float64)
+
+
+def trained_policy(model: Any, frame_stack: int, temperature: float, seed: int) -> CheckpointPolicy:
+    """The in-process policy of a trained ``model``: its actions, or its velocities for a
+    Gaussian head (`VelocityCheckpointPolicy`)."""
+    kind = VelocityCheckpointPolicy if model.continuous else CheckpointPolicy
+    return kind(model, frame_stack, temperature, seed)
 
 
 def check_temperature(value: float) -> float:
@@ -128,7 +150,7 @@ def checkpoint_policy(path: str | Path, temperature: float = 0.0, seed: int = 0)
         name = f"{config.run.method} ({Path(path).name}, temperature {temperature:g})"
     return LoadedPolicy(
         name,
-        lambda: CheckpointPolicy(model, config.model.frame_stack, temperature, seed),
+        lambda: trained_policy(model, config.model.frame_stack, temperature, seed),
         trained_world_config(config),
         payload.get("progress", []),
     )

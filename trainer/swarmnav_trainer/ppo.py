@@ -18,7 +18,7 @@ class Batch:
 
     obs: torch.Tensor  # [B, D] float32
     action_mask: torch.Tensor  # [B, 6] bool
-    actions: torch.Tensor  # [B] int64
+    actions: torch.Tensor  # [B] int64, or [B, V] float32 (a Gaussian head's)
     log_probs: torch.Tensor  # [B], under the policy that collected them
     advantages: torch.Tensor  # [B]
     returns: torch.Tensor  # [B]

@@ -29,7 +29,7 @@ class Rollout:
 
     obs: np.ndarray  # [T, S, D] float32
     action_mask: np.ndarray  # [T, S, 6] bool
-    actions: np.ndarray  # [T, S] int64
+    actions: np.ndarray  # [T, S] int64, or [T, S, V] float32 for a Gaussian head's velocities
     log_probs: np.ndarray  # [T, S] float32
     values: np.ndarray  # [T, S] float32
     rewards: np.ndarray  # [T, S] float32
@@ -37,11 +37,18 @@ class Rollout:
     last_values: np.ndarray  # [S] float32, V after the last step
 
     @classmethod
-    def empty(cls, steps: int, slots: int, observation_size: int, action_count: int) -> Rollout:
+    def empty(
+        cls, steps: int, slots: int, observation_size: int, action_count: int, action_size: int = 0
+    ) -> Rollout:
+        """Zeros; ``action_count``: the mask's width; ``action_size`` > 0: each action is a
+        float32 vector of that size (a Gaussian head's), else an int64 action id."""
+        shape, dtype = (
+            ((steps, slots, action_size), np.float32) if action_size else ((steps, slots), np.int64)
+        )
         return cls(
             obs=np.zeros((steps, slots, observation_size), np.float32),
             action_mask=np.zeros((steps, slots, action_count), bool),
-            actions=np.zeros((steps, slots), np.int64),
+            actions=np.zeros(shape, dtype),
             log_probs=np.zeros((steps, slots), np.float32),
             values=np.zeros((steps, slots), np.float32),
             rewards=np.zeros((steps, slots), np.float32),
@@ -59,11 +66,11 @@ class Rollout:
 
     def batch(self, advantages: np.ndarray, returns: np.ndarray) -> Batch:
         """Flatten [T, S] into rows for the PPO update."""
-        rows = self.actions.size
+        rows = self.steps * self.slots
         return Batch(
             obs=torch.from_numpy(self.obs.reshape(rows, -1)),
             action_mask=torch.from_numpy(self.action_mask.reshape(rows, -1)),
-            actions=torch.from_numpy(self.actions.reshape(rows)),
+            actions=torch.from_numpy(self.actions.reshape(rows, *self.actions.shape[2:])),
             log_probs=torch.from_numpy(self.log_probs.reshape(rows)),
             advantages=torch.from_numpy(advantages.reshape(rows)),
             returns=torch.from_numpy(returns.reshape(rows)),
@@ -204,7 +211,10 @@ class Collector:
         rollout.actions[t, sl] = actions.numpy()
         rollout.log_probs[t, sl] = log_probs.numpy()
         rollout.values[t, sl] = values.numpy()
-        self.clients[index].send(rollout.actions[t, sl].astype(np.int32))
+        if self.model.continuous:  # the raw sample (its log-probability is kept); the world clips it
+            self.clients[index].send(rollout.actions[t, sl])
+        else:
+            self.clients[index].send(rollout.actions[t, sl].astype(np.int32))
 
     def _receive(self, index: int, rollout: Rollout, t: int, stats: CollectStats) -> None:
         client, sl, stack = self.clients[index], self._slices[index], self._stacks[index]

@@ -34,7 +34,7 @@ from .checkpoint import TrainState, read_checkpoint, remove_partial_writes, rest
 from .config import TrainConfig, dump_yaml
 from .local_server import LocalServer
 from .mixture import Draw, ScenarioWindow, check_scenarios, draw
-from .model import ActorCritic
+from .model import ActorCritic, action_size
 from .ppo import ppo_update
 from .reporting import Reporter, clock, trial_metrics
 from .rollout import Collector, CollectStats, Rollout, StepError
@@ -184,7 +184,8 @@ class TrainingLoop:
         self.draws = reset_sessions(clients, config, 0)  # each session's scenario and N
         spec = clients[0].behavior_spec
         stack = config.model.frame_stack
-        self.state = make_state(config, spec.observation_size * stack, spec.action_count)
+        self.action_size = action_size(config.model)  # 0: action ids
+        self.state = make_state(config, spec.observation_size * stack, self.action_size or spec.action_count)
         if payload is not None:
             restore_state(payload, self.state)
             self.draws = reset_sessions(clients, config, self.state.update)
@@ -292,7 +293,7 @@ class TrainingLoop:
         if rollout is not None and rollout.slots == slots:
             return rollout
         steps = math.ceil(self.config.ppo.buffer_size / slots)
-        return Rollout.empty(steps, slots, self.collector.input_size, self.action_count)
+        return Rollout.empty(steps, slots, self.collector.input_size, self.action_count, self.action_size)
 
     def collect(self) -> CollectStats:
         """One rollout. A lost session drops the rollout in progress; once every session

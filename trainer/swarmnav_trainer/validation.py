@@ -20,7 +20,7 @@ from swarmnav_server.sim.scenario import Scenario, resolve_scenario
 
 from .config import ConfigError, TrainConfig
 from .model import ActorCritic
-from .policies import CheckpointPolicy, LoadedPolicy, evaluate_policy
+from .policies import LoadedPolicy, evaluate_policy, trained_policy
 
 SCORE = "validation/score"
 EDP = "validation/edp"  # the mean over scenarios of each one's EDP mean: breaks ties of SCORE
@@ -82,7 +82,7 @@ class Validator:
         s = self.settings
         figures: dict[str, float] = {}
         successes, edps = [], []
-        start = partial(CheckpointPolicy, model, self.frame_stack, temperature=s.temperature, seed=s.seed)
+        start = partial(trained_policy, model, self.frame_stack, temperature=s.temperature, seed=s.seed)
         policy = LoadedPolicy("validation", start, self.world_config, progress=[])
         for target in self.targets:
             result = evaluate_policy(

@@ -23,8 +23,9 @@ class VelocityPolicy:
     """A policy that moves every agent by a velocity it computes from the world's state
     (`World.step_velocities`) instead of choosing actions from observations."""
 
-    def velocities(self, world: World) -> np.ndarray:
-        """(A, 2) velocities, in world units per step, for every agent of ``world``."""
+    def velocities(self, world: World, batch: StepBatch | None = None) -> np.ndarray:
+        """(A, 2) velocities, in world units per step, for every agent of ``world``;
+        ``batch``: the last step's, for a policy that reads its observations."""
         raise NotImplementedError
 
 
@@ -59,7 +60,7 @@ class OrcaPolicy(VelocityPolicy):
     def __init__(self, config: OrcaConfig | None = None) -> None:
         self.config = config or OrcaConfig()
 
-    def velocities(self, world: World) -> np.ndarray:
+    def velocities(self, world: World, batch: StepBatch | None = None) -> np.ndarray:
         params = self.config.params(world.config)
         positions = world.positions
         flat = positions.reshape(-1, 2)
@@ -85,5 +86,5 @@ def make_policy(name: str, seed: int = 0, orca: OrcaConfig | None = None) -> Any
 def step_policy(world: World, policy: AnyPolicy, batch: StepBatch) -> StepBatch:
     """One step of ``world`` under ``policy``, which saw ``batch`` (the last step's)."""
     if isinstance(policy, VelocityPolicy):
-        return world.step_velocities(policy.velocities(world))
+        return world.step_velocities(policy.velocities(world, batch))
     return world.step(policy(batch.observations, batch.action_mask))
