@@ -33,6 +33,7 @@ NOT_PARAMETERS = {
     "ray_count": "it changes the observation's shape, fixed when the behavior first appears",
     "observation": "it changes the observation's shape, fixed when the behavior first appears",
     "turn_unit": "a name, not a number (turn_rate is read in the configured unit)",
+    "a0_mode": "a name, not a number (path or orca: how a0 moves)",
     "rewards": "set term by term as reward_<term>",
 }
 
