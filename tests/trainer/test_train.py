@@ -7,16 +7,23 @@ import json
 import numpy as np
 import pytest
 import torch
+from swarmnav_trainer import train as train_module
 from swarmnav_trainer.checkpoint import read_checkpoint
 from swarmnav_trainer.cli import bench
 from swarmnav_trainer.reporting import PROGRESS_NAME, read_progress
 from swarmnav_trainer.train import BEST_MIN_TRIALS, BEST_NAME, CHECKPOINT_NAME, CONFIG_NAME, train
 from trainer_configs import tiny_config
 
+#: Updates in the training figures' window for the test (the trainer's `RECENT_UPDATES` is
+#: 50): a window that fills, and a best.pt from it, within a run of `RISING_RUN_UPDATES`.
+TEST_WINDOW_UPDATES = 15
+RISING_RUN_UPDATES = 25
 
-def test_reward_rises_when_collecting_from_two_servers(make_server, tmp_path):
+
+def test_reward_rises_when_collecting_from_two_servers(make_server, tmp_path, monkeypatch):
+    monkeypatch.setattr(train_module, "RECENT_UPDATES", TEST_WINDOW_UPDATES)
     addresses = [make_server().address, make_server().address]
-    config = tiny_config(total_steps=55 * 528)
+    config = tiny_config(total_steps=RISING_RUN_UPDATES * 528)
     config.env.sessions = 1
     result = train(config, tmp_path, addresses, progress=False)
     rows = read_progress(tmp_path / PROGRESS_NAME)
@@ -28,9 +35,14 @@ def test_reward_rises_when_collecting_from_two_servers(make_server, tmp_path):
     assert np.nanmean(success[-3:]) > np.nanmean(success[:3])
     assert (tmp_path / CONFIG_NAME).exists() and (tmp_path / CHECKPOINT_NAME).exists()
     assert list((tmp_path / "tb").iterdir()), "TensorBoard event file"
-    # best.pt holds the update whose 50-update success rate was highest (once 50 were done)
+    # best.pt holds the update whose windowed success rate was highest (once the window was full)
     best = read_checkpoint(tmp_path / BEST_NAME)
-    windowed = [r["charts/success_rate"] for r in rows[49:] if r["charts/trials"] >= BEST_MIN_TRIALS]
+    windowed = [
+        r["charts/success_rate"]
+        for r in rows[TEST_WINDOW_UPDATES - 1 :]
+        if r["charts/trials"] >= BEST_MIN_TRIALS
+    ]
+    assert windowed, "no update had a full window with enough trials"
     assert best["best_success_rate"] == max(windowed)
     assert rows[best["update"] - 1]["charts/success_rate"] == max(windowed)
 

@@ -44,7 +44,10 @@ from .worlds import trained_world_config, world_overrides
 CHECKPOINT_NAME = "checkpoint.pt"
 CONFIG_NAME = "config.yaml"
 BEST_NAME = "best.pt"  # the checkpoint with the best validation score (or recent training success)
-BEST_MIN_TRIALS = 200  # trials in the 50-update window before a best is kept (without validation)
+#: Updates whose trials make the training figures (success rate, ...) and, without
+#: validation, the window whose success rate picks ``best.pt``.
+RECENT_UPDATES = 50
+BEST_MIN_TRIALS = 200  # trials in the recent-updates window before a best is kept (without validation)
 #: Step or reset failures after which a session is reopened: the server is down or
 #: restarting, it does not know the session (restarted), it did not answer within the
 #: deadline (hung, or stopped), or the step stream broke.
@@ -187,8 +190,8 @@ class TrainingLoop:
         slots = self.collector.slot_count
         steps = math.ceil(config.ppo.buffer_size / slots)
         self.rollout = Rollout.empty(steps, slots, self.collector.input_size, spec.action_count)
-        self.recent_trials: deque[np.ndarray] = deque(maxlen=50)  # trials of the last 50 updates
-        self.recent_returns: deque[np.ndarray] = deque(maxlen=50)
+        self.recent_trials: deque[np.ndarray] = deque(maxlen=RECENT_UPDATES)  # trials of the last updates
+        self.recent_returns: deque[np.ndarray] = deque(maxlen=RECENT_UPDATES)
         history = payload.get("progress", []) if payload is not None else []
         self.best_success_rate = payload.get("best_success_rate", -1.0) if payload is not None else -1.0
         self.best_score = payload.get("best_validation_score", -1.0) if payload is not None else -1.0
@@ -398,7 +401,7 @@ class TrainingLoop:
         at = time.strftime("%H:%M", time.localtime(time.time() + left))
         what = "the first validation (which writes best.pt)"
         if self.validator is None:
-            what = "best.pt (the best training success over 50 updates)"
+            what = f"best.pt (the best training success over {RECENT_UPDATES} updates)"
         self.reporter.note(
             f"swarmnav-train: no best.pt yet: {what} comes at update {best}, "
             f"in about {clock(left)} (at about {at}) at {seconds:.1f} s an update"
