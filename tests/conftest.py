@@ -107,7 +107,7 @@ def pytest_sessionstart(session: pytest.Session) -> None:
     start would each compile the same kernels at the same time, on the same few cores. The
     workers (started by xdist's own, trylast, ``pytest_sessionstart``, after this one)
     inherit `KERNELS_READY`, and each waits for it before its first test that needs the
-    kernels (`_kernels_compiled`); the tests of `NO_KERNEL_WAIT` run meanwhile.
+    kernels (`pytest_runtest_setup`); the tests of `NO_KERNEL_WAIT` run meanwhile.
     """
     config = session.config
     if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
@@ -134,12 +134,15 @@ def pytest_sessionfinish(session: pytest.Session) -> None:
 _kernels_waited = False
 
 
-@pytest.fixture(autouse=True)
-def _kernels_compiled(request: pytest.FixtureRequest) -> None:
-    """In an xdist worker, wait once for the controller's warm-up (`pytest_sessionstart`)."""
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    """In an xdist worker, wait once for the controller's warm-up (`pytest_sessionstart`),
+    before the test's first fixture: a session or module fixture that starts a server
+    warms the kernels up itself, and would otherwise compile them a second time beside
+    the warm-up."""
     global _kernels_waited
     done = os.environ.get(KERNELS_READY)
-    if _kernels_waited or done is None or request.node.nodeid.startswith(NO_KERNEL_WAIT):
+    if _kernels_waited or done is None or item.nodeid.startswith(NO_KERNEL_WAIT):
         return
     deadline = time.monotonic() + STARTUP_TIMEOUT_S * 2
     while not Path(done).exists() and time.monotonic() < deadline:
