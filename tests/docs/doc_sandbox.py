@@ -16,11 +16,13 @@ documented fixed port 50051 pointed at the server the test runs).
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shlex
 import signal
 import subprocess
+import sys
 import time
 import urllib.request
 from dataclasses import dataclass, field
@@ -119,6 +121,10 @@ LONG_RUNNING = {
     # clean exit lands: accept either until then.
     "swarmnav-train": LongRunning(r"succ=", exit_codes=(0, 130), service=False),
 }
+#: A plain call of one of this checkout's console scripts: no shell syntax but quoting, so
+#: `one_process.py` can run it as bash would (`Sandbox.shell_all`).
+PLAIN_SCRIPT_CALL = re.compile(r"(?:\.venv/bin/)?swarmnav-[a-z-]+(?:\s[^|&;<>()$`\\*?#{}~!]*)?")
+ONE_PROCESS = Path(__file__).with_name("one_process.py")
 URL = re.compile(r"http://(?:localhost|127\.0\.0\.1):\d+/\S*")
 READY_TIMEOUT_S = 180.0  # a fresh checkout compiles the simulator's kernels first
 COMMAND_TIMEOUT_S = 180.0
@@ -190,6 +196,47 @@ class Sandbox:
         assert result.returncode == 0, f"{adapted!r} exited {result.returncode}:\n{output[-4000:]}"
         self.outputs.append(output)
         return output
+
+    def shell_all(self, commands: list[str]) -> list[str]:
+        """`shell` each command in order, but two or more consecutive plain calls of our
+        console scripts (`PLAIN_SCRIPT_CALL`, not long-running) run in one Python process
+        (`one_process.py`: the imports they share, once); each command's output."""
+        outputs: list[str] = []
+        group: list[str] = []  # plain calls, as written
+        for command in [*commands, ""]:
+            plain = program(command) not in LONG_RUNNING and PLAIN_SCRIPT_CALL.fullmatch(self.adapt(command))
+            if command and plain:
+                group.append(command)
+                continue
+            if len(group) > 1:
+                outputs += self._in_one_process([self.adapt(call) for call in group])
+            elif group:
+                outputs.append(self.shell(group[0]))
+            group = []
+            if command:
+                outputs.append(self.shell(command))
+        return outputs
+
+    def _in_one_process(self, adapted: list[str]) -> list[str]:
+        argv = [shlex.split(command) for command in adapted]
+        result = subprocess.run(
+            [sys.executable, str(ONE_PROCESS)],
+            input=json.dumps(argv),
+            cwd=self.root,
+            env=self.env,
+            capture_output=True,
+            text=True,
+            timeout=COMMAND_TIMEOUT_S * len(argv),
+        )
+        assert result.returncode == 0, (
+            f"{ONE_PROCESS.name} exited {result.returncode}:\n{result.stderr[-4000:]}"
+        )
+        report = json.loads(result.stdout.strip().splitlines()[-1])
+        for command, code, output in zip(adapted, report["codes"], report["outputs"], strict=False):
+            assert code == 0, f"{command!r} exited {code}:\n{output[-4000:]}"
+            self.outputs.append(output)
+        assert len(report["codes"]) == len(adapted), report
+        return report["outputs"]
 
     def run(self, argv: list[str]) -> str:
         """Run a program of the test's own (a snippet's interpreter); its stdout."""

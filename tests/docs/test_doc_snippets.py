@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 import yaml
 from doc_blocks import PAGES, REPO, Block, all_blocks, commands, page_blocks, strip_comment, transcript
-from doc_sandbox import Sandbox, adapt, program
+from doc_sandbox import PLAIN_SCRIPT_CALL, Sandbox, adapt, program
 
 
 @dataclass(frozen=True)
@@ -36,10 +36,7 @@ class Shell:
     expect: tuple[str, ...] = ()
 
     def check(self, block: Block, sandbox: Sandbox) -> None:
-        before = len(sandbox.outputs)
-        for command in (*self.prepare, *commands(block.text)):
-            sandbox.shell(command)
-        output = "\n".join(sandbox.outputs[before:])
+        output = "\n".join(sandbox.shell_all([*self.prepare, *commands(block.text)]))
         for pattern in self.expect:
             assert re.search(pattern, output), f"no {pattern!r} in the output:\n{output[-4000:]}"
 
@@ -81,10 +78,11 @@ class Console:
 
     def check(self, block: Block, sandbox: Sandbox) -> None:
         skipped = dict(self.skip)
-        for command, printed in transcript(block.text):
-            if program(command).split(" ")[0] in skipped:
-                continue
-            output = sandbox.shell(command)
+        run = [
+            (c, printed) for c, printed in transcript(block.text) if program(c).split(" ")[0] not in skipped
+        ]
+        outputs = sandbox.shell_all([command for command, _ in run])
+        for (command, printed), output in zip(run, outputs, strict=True):
             fresh = [_shape(line) for line in output.splitlines() if line.strip()]
             assert fresh == [_shape(line) for line in printed], (
                 f"$ {command} printed another layout:\n{output}\ndocumented:\n" + "\n".join(printed)
@@ -263,3 +261,25 @@ def test_a_transcript_compares_layouts_not_figures() -> None:
     assert parsed == [("swarmnav-bench sim", ["sim: 1,252,810 agent-steps/s  (N=80)"]), ("other", [])]
     assert _shape("sim: 1,252,810 agent-steps/s  (N=80)") == _shape("sim: 535,116 agent-steps/s (N=8)")
     assert _shape("  errors    0") != _shape("  failures  0")
+
+
+def test_consecutive_plain_script_calls_share_a_process_and_keep_their_exit_codes(tmp_path: Path) -> None:
+    assert PLAIN_SCRIPT_CALL.fullmatch(".venv/bin/swarmnav-eval --checkpoint a=b.pt --trials 1")
+    for shell_syntax in (
+        "cd x && swarmnav-eval",
+        "swarmnav-health x  # SERVING",
+        "swarmnav-eval > out",
+        "FOO=1 swarmnav-eval",
+    ):
+        assert not PLAIN_SCRIPT_CALL.fullmatch(shell_syntax), shell_syntax
+    sandbox = Sandbox(tmp_path, default_port=1)
+    outputs = sandbox.shell_all(["swarmnav-health --help", "swarmnav-bench --help"])
+    assert [output.split(" ", 2)[1] for output in outputs] == ["swarmnav-health", "swarmnav-bench"], outputs
+    with pytest.raises(
+        AssertionError,
+        match=r"'swarmnav-health --no-such-flag' exited 2:\n(?s:.*)unrecognized arguments: --no-such-flag",
+    ):
+        sandbox.shell_all(
+            ["swarmnav-health --help", "swarmnav-health --no-such-flag", "swarmnav-health --help"]
+        )
+    assert len(sandbox.outputs) == 3  # the failed call's output is not kept, and none after it ran
