@@ -36,8 +36,9 @@ def wrap(p: np.ndarray, centre: np.ndarray, radius: float, q: np.ndarray) -> flo
 
 
 def visibility_length(free: shapely.Geometry, s: np.ndarray, g: np.ndarray) -> float:
-    """Brute-force shortest path in the polygonal domain: Dijkstra over the visibility graph
-    of its vertices (every vertex of a round buffer is a corner a path may bend at)."""
+    """Brute-force shortest path in the polygonal domain: A* over the visibility graph of its
+    vertices (every vertex of a round buffer is a corner a path may bend at), guided by the
+    straight-line distance to ``g`` (a consistent heuristic: the first pop of ``g`` is exact)."""
     rings = [
         np.asarray(ring.coords)[:-1]
         for part in shapely.get_parts(free)
@@ -46,24 +47,26 @@ def visibility_length(free: shapely.Geometry, s: np.ndarray, g: np.ndarray) -> f
     nodes = np.vstack([s, g, *rings])
     region = free.buffer(1e-7)  # segments along the boundary count as inside
     shapely.prepare(region)
+    to_goal = np.linalg.norm(nodes - nodes[1], axis=1)
     dist = np.full(len(nodes), np.inf)
     dist[0] = 0.0
     done = np.zeros(len(nodes), dtype=bool)
-    heap = [(0.0, 0)]
+    heap = [(to_goal[0], 0)]
     while heap:
-        du, u = heapq.heappop(heap)
+        u = heapq.heappop(heap)[1]
         if u == 1:
-            return du
+            return float(dist[1])
         if done[u]:
             continue
         done[u] = True
+        du = dist[u]
         lines = shapely.linestrings(np.stack([np.broadcast_to(nodes[u], nodes.shape), nodes], 1))
         step = np.linalg.norm(nodes - nodes[u], axis=1)
         better = ~done & (du + step < dist)
         better[better] = shapely.covers(region, lines[better])
         dist[better] = du + step[better]
         for v in np.flatnonzero(better).tolist():
-            heapq.heappush(heap, (dist[v], v))
+            heapq.heappush(heap, (dist[v] + to_goal[v], v))
     return math.inf
 
 
