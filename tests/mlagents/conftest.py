@@ -1,10 +1,10 @@
 """Fixtures for the ML-Agents tests: the real mlagents_envs in a venv of its own, and the env command.
 
 - ``mlagents_python``: the interpreter of ``.venv-mlagents/`` (git-ignored), built once
-  from ``requirements.txt`` (every package pinned) and reused while its stamp matches
-  that file and this Python; a file lock keeps concurrent test runs from building it
-  twice. mlagents-envs 0.28.0 needs protobuf 3.20.3, which our own stubs cannot import,
-  so the two never share a process.
+  from ``requirements.txt`` (every package pinned; installed by this venv's pip, so it has
+  no pip of its own) and reused while its stamp matches that file and this Python; a file
+  lock keeps concurrent test runs from building it twice. mlagents-envs 0.28.0 needs
+  protobuf 3.20.3, which our own stubs cannot import, so the two never share a process.
 - ``run_driver(mode, **args)``: ``mlagents_driver.py MODE`` in that venv; its last JSON line.
 - ``env_command``: the installed ``swarmnav-mlagents-env`` (a wrapper script when the
   package was not installed), after the simulator's kernels are compiled once.
@@ -49,9 +49,11 @@ def _build_venv() -> Path:
         if stamp.exists() and stamp.read_text() == wanted and python.exists():
             return python
         shutil.rmtree(VENV, ignore_errors=True)
+        # No pip of its own (installing one into it costs more CPU than the packages): ours installs.
+        pip = [sys.executable, "-m", "pip", "--python", str(python), "--disable-pip-version-check"]
         steps = (
-            [sys.executable, "-m", "venv", str(VENV)],
-            [str(python), "-m", "pip", "install", "--quiet", "--only-binary=:all:", "-r", str(REQUIREMENTS)],
+            [sys.executable, "-m", "venv", "--without-pip", str(VENV)],
+            [*pip, "install", "--quiet", "--only-binary=:all:", "-r", str(REQUIREMENTS)],
         )
         for argv in steps:
             result = subprocess.run(argv, capture_output=True, text=True, timeout=VENV_BUILD_TIMEOUT_S)
