@@ -7,6 +7,9 @@
 # maps it never trains on (group_swap, pillars) and on procedural maps of the validator's
 # own seed. The paper's test maps (cross_road, four_wall, random_obstacle,
 # circle_transport) and doorways are in no mixture and no validation set.
+# The policy acts at temperature 0.3 in validation and in every table (swarmnav-tables
+# --temperature 0.3): acting greedily, agents that meet at a door or a wall can lock until
+# they time out (docs/experiments.md).
 base: basic.yaml
 env:
   worlds: 2
@@ -15,7 +18,9 @@ env:
     procedural: {weight: 2.0, agents: [20, 60]}    # arena 120: 40 agents here crowd like 110 on basic
   reset_every: 5
 run:
-  total_steps: 12000000
+  total_steps: 10000000
+  max_minutes: 45   # the budget of one run on a 2-core machine
 validation:
   scenarios: {basic: 80, group_swap: 30, pillars: 80, procedural: 40}
   trials: 1500
+  temperature: 0.3

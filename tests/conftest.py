@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import os
 import queue
+import signal
 import subprocess
 import sys
 import tempfile
@@ -35,6 +36,12 @@ from swarmnav.v1 import simulator_pb2_grpc
 from swarmnav_server.cli.server import ViewedServer
 from swarmnav_server.service import ServerOptions, SimulatorServer
 from swarmnav_server.sim.scenario import Scenario
+
+# A suite started in the background of a non-interactive shell (`make test &`) inherits
+# SIGINT ignored, and so would every process it starts (an ignored signal stays ignored
+# across exec): tests that stop a child with SIGINT, as a user's Ctrl-C, need the default.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 # A developer's own token settings must not reach the servers and clients the tests start
 # (tests of auth set them explicitly).

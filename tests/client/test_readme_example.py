@@ -35,6 +35,6 @@ def test_example_runs_against_a_real_server(server_address: str, tmp_path: Path)
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
     out = result.stdout
-    assert "protocol 1" in out and "basic" in out
+    assert "protocol 2" in out and "basic" in out
     assert re.search(r"trials ended: \{.*'OUTCOME_ARRIVED': [1-9]", out), out
     assert re.search(r"^NOT_FOUND .+", out, re.MULTILINE), out
