@@ -131,7 +131,10 @@ def test_a_checkpoint_keeps_the_head_and_its_export_evaluates_in_process(tmp_pat
     assert result.steps > 0 and result.summary.trials <= 3
 
 
-def test_the_velocity_policy_moves_agents_by_the_mean_clipped_to_v0():
+def test_the_velocity_policy_moves_agents_by_the_mean_in_their_own_frame_clipped_to_v0():
+    """In process as on the wire: the model's (vx, vy) are in each agent's frame, so the
+    policy's walk is the velocity-mode world's walk under the same means."""
+    from swarmnav_server.sim.config import WorldConfig
     from swarmnav_server.sim.world import World
 
     torch.manual_seed(0)
@@ -139,12 +142,16 @@ def test_the_velocity_policy_moves_agents_by_the_mean_clipped_to_v0():
     with torch.no_grad():
         model.actor[-1].bias.copy_(torch.tensor([3.0, 4.0]))  # |mean| ~ 5: clipped to v0 = 1
         model.actor[-1].weight.zero_()
-    world = World(builtin_scenarios()["basic"], agent_count=3, seed=0)
-    batch = world.reset()
+    scenario = builtin_scenarios()["basic"]
+    world = World(scenario, agent_count=3, seed=0)
+    wire = World(scenario, WorldConfig(action_mode="velocity"), agent_count=3, seed=0)
+    batch, _ = world.reset(), wire.reset()
     before = world.positions.copy()
     policy = VelocityCheckpointPolicy(model, 1, 0.0, 0)
     world.step_velocities(policy.velocities(world, batch))
-    np.testing.assert_allclose(world.positions - before, np.tile([0.6, 0.8], (1, 3, 1)), atol=1e-6)
+    wire.step(np.tile(np.float32([3.0, 4.0]), (3, 1)))
+    np.testing.assert_allclose(world.positions, wire.positions, atol=1e-6)
+    np.testing.assert_allclose(np.hypot(*(world.positions - before).reshape(-1, 2).T), 1.0, atol=1e-6)
     with pytest.raises(ValueError, match="batch"):
         policy.velocities(world)
 

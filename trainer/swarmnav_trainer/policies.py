@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 from swarmnav_server.sim.config import WorldConfig
 from swarmnav_server.sim.evaluation import EvaluationResult, evaluate
+from swarmnav_server.sim.kinematics import agent_frame_to_world
 from swarmnav_server.sim.orca import OrcaConfig
 from swarmnav_server.sim.policies import AnyPolicy, VelocityPolicy, make_policy
 from swarmnav_server.sim.scenario import Scenario
@@ -115,12 +116,14 @@ class CheckpointPolicy:
 
 class VelocityCheckpointPolicy(CheckpointPolicy, VelocityPolicy):
     """A trained Gaussian-head model: each agent moves by the mean velocity (temperature 0)
-    or a sample with the std times the temperature; `World.step_velocities` clips it to v0."""
+    or a sample with the std times the temperature; `World.step_velocities` clips it to v0.
+    The model's velocities are in each agent's own frame, as on the wire in velocity mode."""
 
     def velocities(self, world: World, batch: StepBatch | None = None) -> np.ndarray:
         if batch is None:
             raise ValueError("batch: a trained policy needs the last step's observations")
-        return self._act(batch.observations, batch.action_mask).astype(np.float64)
+        own = self._act(batch.observations, batch.action_mask).astype(np.float64).reshape(-1, 2)
+        return agent_frame_to_world(own, world.headings.reshape(-1))
 
 
 def trained_policy(model: Any, frame_stack: int, temperature: float, seed: int) -> CheckpointPolicy:

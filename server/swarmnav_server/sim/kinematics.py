@@ -34,6 +34,14 @@ def _wrap(angle: float) -> float:
 
 
 @nb.njit(cache=True)
+def agent_frame_to_world(velocities: np.ndarray, headings: np.ndarray) -> np.ndarray:
+    """(A, 2) velocities in each agent's frame (x ahead, y to its left; the frame of the
+    observations' goal and path directions) turned into the world's, by (A,) headings."""
+    c, s = np.cos(headings), np.sin(headings)
+    v = velocities
+    return np.stack((c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]), axis=1)
+
+
 def apply_actions(
     positions: np.ndarray,
     headings: np.ndarray,

@@ -52,6 +52,7 @@ from .kinematics import (
     MOVES,
     NAVIGATE,
     STAY,
+    agent_frame_to_world,
     apply_actions,
     apply_velocities,
     current_velocities,
@@ -934,8 +935,7 @@ class World:
             bad = int(np.flatnonzero(~finite)[0])
             raise ValueError(f"velocities[{bad}]: {v[bad].tolist()} is not finite")
         if frame is not None:
-            c, s = np.cos(frame), np.sin(frame)
-            v = np.stack((c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]), axis=1)
+            v = agent_frame_to_world(v, frame)
         norm = np.hypot(v[:, 0], v[:, 1])
         speed = self.config.speed
         scale = np.where(norm > speed, speed / np.where(norm > 0, norm, 1.0), 1.0)
