@@ -165,3 +165,30 @@ def test_the_head_must_fit_the_worlds_action_mode_and_bad_heads_are_refused_by_n
         TrainConfig.from_dict(
             {"env": {"world": {"action_mode": "discrete"}}, "model": {"action_head": "gaussian"}}
         )
+
+
+def test_two_updates_in_velocity_mode_on_the_local_server_then_validation_in_process(tmp_path):
+    """The Gaussian head end to end: the trainer sends velocities over gRPC to a session in
+    velocity mode, learns, validates and evaluates its checkpoint in process."""
+    from swarmnav_trainer.config import load_config
+    from swarmnav_trainer.reporting import PROGRESS_NAME, read_progress
+    from swarmnav_trainer.train import BEST_NAME, train
+
+    overrides = {
+        "env.agents": 4, "env.worlds": 1, "env.sessions": 1, "env.arena_size": 30.0,
+        "env.world": {"action_mode": "velocity"}, "model.action_head": "gaussian",
+        "model.hidden_units": 16, "model.layers": 1, "model.frame_stack": 1,
+        "ppo.buffer_size": 64, "ppo.batch_size": 64, "ppo.epochs": 1,
+        "validation.every": 1, "validation.scenarios": {"basic": 4}, "validation.trials": 4,
+        "validation.max_steps": 50, "validation.worlds": 1,
+    }  # fmt: skip
+    config = load_config(None, overrides)
+    result = train(config, tmp_path, progress=False, max_updates=2)
+    assert result.updates == 2
+    rows = read_progress(tmp_path / PROGRESS_NAME)
+    assert [row["update"] for row in rows] == [1, 2]
+    assert all(np.isfinite(row["losses/policy_loss"]) for row in rows), rows[-1]
+    assert all(np.isfinite(row["validation/score"]) for row in rows)
+    policy = checkpoint_policy(tmp_path / BEST_NAME)
+    assert policy.world_config.action_mode == "velocity"
+    assert isinstance(policy.start(), VelocityCheckpointPolicy)

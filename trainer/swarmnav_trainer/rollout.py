@@ -174,6 +174,7 @@ class Collector:
         self.slot_count = sum(sizes)
         self._stacks = [ObservationStack(size, self.observation_size, self.frame_stack) for size in sizes]
         self.input_size = self._stacks[0].size
+        self.mask_width = self._decisions[0].action_mask.shape[1]  # 6; all allowed in velocity mode
         self._returns = np.zeros(self.slot_count, np.float32)  # reward of each slot's trial so far
         self._inputs = []
         for stack, decision in zip(self._stacks, self._decisions, strict=True):

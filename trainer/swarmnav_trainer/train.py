@@ -193,7 +193,7 @@ class TrainingLoop:
             restore_state(payload, self.state)
             self.draws = reset_sessions(clients, config, self.state.update)
         self.collector = Collector(clients, self.state.model, config.ppo.gamma, self.state.generator, stack)
-        self.action_count = spec.action_count
+        self.action_count = self.collector.mask_width  # the masks' width (also sent in velocity mode)
         self.rollout = self._fit_rollout(None)
         self.recent_trials: deque[np.ndarray] = deque(maxlen=RECENT_UPDATES)  # trials of the last updates
         mixed = list(config.env.mixture)

@@ -33,7 +33,6 @@ def _wrap(angle: float) -> float:
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
-@nb.njit(cache=True)
 def agent_frame_to_world(velocities: np.ndarray, headings: np.ndarray) -> np.ndarray:
     """(A, 2) velocities in each agent's frame (x ahead, y to its left; the frame of the
     observations' goal and path directions) turned into the world's, by (A,) headings."""
@@ -42,6 +41,7 @@ def agent_frame_to_world(velocities: np.ndarray, headings: np.ndarray) -> np.nda
     return np.stack((c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]), axis=1)
 
 
+@nb.njit(cache=True)
 def apply_actions(
     positions: np.ndarray,
     headings: np.ndarray,
