@@ -165,3 +165,19 @@ def test_resume_draws_as_the_run_it_continues(server_address, tmp_path):
     # the same draws, so the same experience (the windowed figures restart with the process)
     rewards = [[row["charts/step_reward"] for row in run["progress"]] for run in (a, b)]
     assert rewards[0] == rewards[1]
+
+
+def test_the_learning_curve_of_a_mixture_run_draws_each_scenario(tmp_path):
+    from swarmnav_trainer.plots import mixture_scenarios, plot_learning_curve
+
+    rows = [
+        {"agent_steps": 100 * i, "charts/success_rate": 0.5, "charts/collision_rate": 0.5,
+         "charts/trial_return": 0.1, "scenario/basic/success": 0.6, "scenario/basic/collision": 0.4,
+         "scenario/basic/timeout": 0.0, "scenario/procedural/success": float("nan"),
+         "scenario/procedural/collision": float("nan"), "scenario/procedural/timeout": float("nan")}
+        for i in range(1, 4)
+    ]  # fmt: skip
+    assert mixture_scenarios(rows) == ["basic", "procedural"]
+    assert mixture_scenarios([{k: v for k, v in rows[0].items() if not k.startswith("scenario/")}]) == []
+    plot_learning_curve(tmp_path / "curve.png", rows, "a mixture run")
+    assert (tmp_path / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -66,10 +66,21 @@ def plot_crowdedness(path: Path, histograms: Sequence[tuple[int, np.ndarray]], t
     plt.close(figure)
 
 
+def mixture_scenarios(progress: Sequence[dict]) -> list[str]:
+    """The scenarios a mixture run reported per-scenario figures for (``scenario/S/success``)."""
+    keys = progress[-1].keys() if progress else ()
+    return sorted(
+        {key.split("/")[1] for key in keys if key.startswith("scenario/") and key.endswith("/success")}
+    )
+
+
 def plot_learning_curve(path: Path, progress: Sequence[dict], title: str) -> None:
-    """Success and collision rate and mean trial return against agent-steps."""
+    """Success and collision rate and mean trial return against agent-steps; for a run on a
+    mixture, a third panel with each scenario's success, collision and timeout rates."""
     steps = np.array([row["agent_steps"] for row in progress], dtype=float)
-    figure, (rates, returns) = plt.subplots(1, 2, figsize=(10, 3.5))
+    scenarios = mixture_scenarios(progress)
+    figure, panels = plt.subplots(1, 3 if scenarios else 2, figsize=(15 if scenarios else 10, 3.5))
+    rates, returns = panels[0], panels[1]
     for key, label in (("charts/success_rate", "success"), ("charts/collision_rate", "collision")):
         rates.plot(steps, [row[key] for row in progress], label=label)
     rates.set_xlabel("agent-steps")
@@ -78,6 +89,17 @@ def plot_learning_curve(path: Path, progress: Sequence[dict], title: str) -> Non
     returns.plot(steps, [row["charts/trial_return"] for row in progress])
     returns.set_xlabel("agent-steps")
     returns.set_ylabel("mean trial return")
+    if scenarios:
+        per = panels[2]
+        for index, name in enumerate(scenarios):
+            colour = f"C{index}"
+            for figure_name, style in (("success", "-"), ("collision", "--"), ("timeout", ":")):
+                values = [float(row.get(f"scenario/{name}/{figure_name}", np.nan)) for row in progress]
+                per.plot(steps, values, style, color=colour, label=f"{name} {figure_name}")
+        per.set_xlabel("agent-steps")
+        per.set_ylim(0, 1)
+        per.set_title("per scenario: success, collision (dashed), timeout (dotted)", fontsize=9)
+        per.legend(fontsize=7)
     figure.suptitle(title)
     figure.tight_layout()
     figure.savefig(path, dpi=110)
