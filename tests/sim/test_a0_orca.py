@@ -34,7 +34,9 @@ def test_every_agent_on_a0_walks_as_the_orca_policy(scenario, agents, worlds, th
     hybrid = fresh(scenario, agents, worlds, threads, a0_mode="orca", rewards=NO_R0)
     alone = fresh(scenario, agents, worlds, threads, rewards=NO_R0)
     policy, everyone, ended = OrcaPolicy(), np.full(agents * worlds, NAVIGATE), 0
-    for _ in range(150):
+    for step in range(400):  # at least 150 steps, and until some trials have ended
+        if step >= 150 and ended:
+            break
         a = hybrid.step(everyone)
         b = alone.step_velocities(policy.velocities(alone))
         np.testing.assert_array_equal(hybrid.positions, alone.positions)

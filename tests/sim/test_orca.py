@@ -181,3 +181,24 @@ def test_orca_config_refuses_bad_values_by_name():
         OrcaConfig(max_neighbours=-1)
     with pytest.raises(ValueError, match="orca.time_horizon_obstacles"):
         OrcaConfig(time_horizon_obstacles=math.nan)
+    with pytest.raises(ValueError, match="orca.safety_margin"):
+        OrcaConfig(safety_margin=-0.1)
+
+
+def static_contacts(config: OrcaConfig, steps: int = 150) -> int:
+    """Static collisions of ORCA on `pillars` (80 agents, 2 worlds) in ``steps`` steps."""
+    world = World(builtin_scenarios()["pillars"], agent_count=80, world_count=2, seed=3)
+    world.reset()
+    policy, hits = OrcaPolicy(config), 0
+    for _ in range(steps):
+        batch = world.step_velocities(policy.velocities(world))
+        hits += int(np.sum(batch.outcomes == Outcome.COLLIDED_STATIC))
+    return hits
+
+
+def test_the_safety_margin_keeps_orca_off_the_walls():
+    """Without a margin ORCA's answer sits on an obstacle's half-plane edge: the agent ends
+    the step r from the wall, which rounding turns into a contact; the default margin clears it."""
+    assert OrcaConfig().params(WorldConfig()).radius == WorldConfig().agent_radius + OrcaConfig().safety_margin
+    assert static_contacts(OrcaConfig(safety_margin=0.0)) > 0
+    assert static_contacts(OrcaConfig()) == 0

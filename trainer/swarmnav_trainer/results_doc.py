@@ -41,6 +41,7 @@ TABLE_FILES = (
     "tables-pure-rl-blocked-moves-masked.json",
     "tables-pure-rl-circle-temperature-0.1.json",
     "tables-orca.json",
+    "tables-orca-no-margin.json",
 )
 LAST_ROWS = ("navigate",)
 #: The seed sets' JSON files, rendered after the tables in the order of their names.

@@ -37,7 +37,7 @@ EPSILON = 1e-5  # RVO2's RVO_EPSILON: lines closer to parallel than this are par
 class OrcaParams(NamedTuple):
     """ORCA's scalars as the kernel reads them."""
 
-    radius: float  # r: the disc each agent keeps clear
+    radius: float  # the disc each agent keeps clear: r + safety margin
     max_speed: float  # v0
     neighbour_distance: float  # centres closer than this are neighbours
     max_neighbours: int  # k: at most this many (the nearest) neighbours
@@ -48,7 +48,13 @@ class OrcaParams(NamedTuple):
 
 @dataclass(frozen=True)
 class OrcaConfig:
-    """ORCA's parameters; ``radius`` and ``max_speed`` default to the world's r and v0."""
+    """ORCA's parameters; ``radius`` and ``max_speed`` default to the world's r and v0.
+
+    ``safety_margin`` widens the disc ORCA keeps clear to r + margin (world units). ORCA's
+    answer lies on the edge of its half-planes whenever it has to avoid something, so with
+    no margin an agent ends a step exactly r from a wall (or 2r from another agent) and
+    rounding makes that a contact; 0 is the reference library's rule.
+    """
 
     neighbour_distance: float = 15.0
     max_neighbours: int = 10
@@ -56,6 +62,7 @@ class OrcaConfig:
     time_horizon_obstacles: float = 5.0
     radius: float | None = None
     max_speed: float | None = None
+    safety_margin: float = 0.1
 
     def __post_init__(self) -> None:
         for name in ("neighbour_distance", "time_horizon", "time_horizon_obstacles", "radius", "max_speed"):
@@ -64,13 +71,16 @@ class OrcaConfig:
                 continue
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"orca.{name}: must be a finite number > 0, got {value!r}")
+        margin = self.safety_margin
+        if not (isinstance(margin, int | float) and math.isfinite(margin) and margin >= 0):
+            raise ValueError(f"orca.safety_margin: must be a finite number >= 0, got {margin!r}")
         if not isinstance(self.max_neighbours, int) or self.max_neighbours < 0:
             raise ValueError(f"orca.max_neighbours: must be an integer >= 0, got {self.max_neighbours!r}")
 
     def params(self, world: WorldConfig) -> OrcaParams:
         """The kernel's parameters in ``world`` (dt = 1 step)."""
         return OrcaParams(
-            radius=float(world.agent_radius if self.radius is None else self.radius),
+            radius=float(world.agent_radius if self.radius is None else self.radius) + self.safety_margin,
             max_speed=float(world.speed if self.max_speed is None else self.max_speed),
             neighbour_distance=float(self.neighbour_distance),
             max_neighbours=int(self.max_neighbours),

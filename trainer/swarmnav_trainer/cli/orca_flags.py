@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import argparse
 
-from swarmnav.cli_args import positive_float, positive_int
+from swarmnav.cli_args import non_negative_float, positive_float, positive_int
 from swarmnav_server.sim.orca import OrcaConfig
 
 
 def add_orca_arguments(p: argparse.ArgumentParser) -> None:
     """--orca-neighbour-distance, --orca-max-neighbours, --orca-time-horizon,
-    --orca-time-horizon-obstacles, with `OrcaConfig`'s defaults (radius r, max speed v0)."""
+    --orca-time-horizon-obstacles, --orca-safety-margin, with `OrcaConfig`'s defaults (radius r,
+    max speed v0)."""
     defaults = OrcaConfig()
     group = p.add_argument_group("ORCA (the built-in policy orca)")
     group.add_argument("--orca-neighbour-distance", type=positive_float, default=defaults.neighbour_distance,
@@ -21,7 +22,10 @@ def add_orca_arguments(p: argparse.ArgumentParser) -> None:
                        metavar="STEPS", help="avoid agents this many steps ahead (default %(default)s)")
     group.add_argument("--orca-time-horizon-obstacles", type=positive_float,
                        default=defaults.time_horizon_obstacles, metavar="STEPS",
-                       help="avoid static edges this many steps ahead (default %(default)s)")  # fmt: skip
+                       help="avoid static edges this many steps ahead (default %(default)s)")
+    group.add_argument("--orca-safety-margin", type=non_negative_float, default=defaults.safety_margin,
+                       metavar="M", help="keep discs of r + M clear; 0 is the reference library's rule "
+                       "(default %(default)s)")  # fmt: skip
 
 
 def orca_config(args: argparse.Namespace) -> OrcaConfig:
@@ -31,4 +35,5 @@ def orca_config(args: argparse.Namespace) -> OrcaConfig:
         max_neighbours=args.orca_max_neighbours,
         time_horizon=args.orca_time_horizon,
         time_horizon_obstacles=args.orca_time_horizon_obstacles,
+        safety_margin=args.orca_safety_margin,
     )

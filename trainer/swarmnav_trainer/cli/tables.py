@@ -8,6 +8,7 @@ from pathlib import Path
 
 from swarmnav import strict_json
 from swarmnav.cli_args import positive_int
+from swarmnav_server.sim.orca import OrcaConfig
 
 from ..paper import PAPER, markdown, measure, measure_with_first
 from ..policies import (
@@ -93,7 +94,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.navigate:
         policies["navigate"] = builtin_policy("navigate")
     if args.orca:
-        policies["orca"] = builtin_policy("orca", orca=orca_config(args))
+        orca = orca_config(args)
+        name = (
+            "orca"
+            if orca.safety_margin == OrcaConfig.safety_margin
+            else f"orca, safety margin {orca.safety_margin:g}"
+        )
+        policies[name] = builtin_policy("orca", orca=orca)
     if args.mask_blocked_moves or args.mask_contact_moves:
         policies = {
             name: with_moves_masked(policy, args.mask_blocked_moves, args.mask_contact_moves)
