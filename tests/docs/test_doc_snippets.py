@@ -112,6 +112,7 @@ class NotRun:
 Check = Shell | Python | Node | Console | ShippedYaml | NotRun
 
 NO_DOCKER = "Docker: no Docker engine on the test machine (tests/deploy checks the files)"
+NO_K8S = "kubectl: no Kubernetes cluster on the test machine (tests/deploy/test_k8s.py checks the manifests)"
 DIAGRAM = "a diagram, no code"
 DIFF = "a worked-example diff: tests/sim/test_worked_examples.py applies it to a copy and runs it"
 TRAIN_BENCH = (
@@ -154,6 +155,8 @@ CATALOGUE: dict[tuple[str, str], Check] = {
     ("docs/deployment.md", "cd clients/node && npm ci && node examples/navigate.js --add"): Shell(),
     ("docs/deployment.md", "python3 -c 'import secrets; print(secrets.token_urlsafe(32))"): Shell(),
     ("docs/deployment.md", "from swarmnav import Client"): Python(),
+    ("docs/deployment.md", "mkdir -p certs && printf 'subjectAltName=DNS:swarmnav-sim\\n'"): NotRun(NO_K8S),
+    ("docs/deployment.md", "kubectl apply -f deploy/k8s/server.yaml"): NotRun(NO_K8S),
     ("docs/mlagents.md", "python3.11 -m venv .venv-mlagents && .venv-mlagents/bin/pip "): NotRun(
         "installs mlagents-envs from PyPI (minutes, the network); tests/mlagents/conftest.py builds "
         "the same venv from the same requirements file"
