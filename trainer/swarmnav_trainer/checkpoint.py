@@ -19,6 +19,7 @@ import numpy as np
 import torch
 
 from .config import TrainConfig
+from .device import to_cpu
 from .model import ActorCritic
 
 FORMAT_VERSION = 1
@@ -48,7 +49,8 @@ class TrainState:
 
 
 def save_checkpoint(path: str | Path, state: TrainState, config: TrainConfig, extra: dict[str, Any]) -> None:
-    """Write to a temporary file beside ``path``, then rename it over ``path``."""
+    """Write to a temporary file beside ``path``, then rename it over ``path``; its tensors are
+    on the CPU whatever the learner's device."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     payload = {
@@ -56,8 +58,8 @@ def save_checkpoint(path: str | Path, state: TrainState, config: TrainConfig, ex
         "config": config.to_dict(),
         "observation_size": state.model.observation_size,
         "action_count": state.model.action_count,
-        "model": state.model.state_dict(),
-        "optimizer": state.optimizer.state_dict(),
+        "model": to_cpu(state.model.state_dict()),
+        "optimizer": to_cpu(state.optimizer.state_dict()),
         "generator": state.generator.get_state(),
         "torch_rng": torch.get_rng_state(),
         "numpy_rng": np.random.get_state(),

@@ -14,6 +14,7 @@ import copy
 import dataclasses
 import difflib
 import math
+import re
 import reprlib
 import typing
 from collections.abc import Callable, Iterator
@@ -22,6 +23,10 @@ from pathlib import Path
 from typing import Any, Literal, NoReturn
 
 import yaml
+
+#: ``run.device``'s accepted values; whether CUDA is there is checked when a run starts
+#: (`device.resolve_device`), so that a GPU run's checkpoint config loads anywhere.
+DEVICE_PATTERN = re.compile(r"auto|cpu|cuda(:[0-9]+)?")
 
 
 class ConfigError(ValueError):
@@ -124,6 +129,11 @@ class RunConfig:
     checkpoint_every: int = setting(50, "updates between checkpoints; one is also written at the end")
     torch_threads: int = setting(
         0, "torch's intra-op threads; 0 = one per core idle when the run starts (at most torch's default)"
+    )
+    device: str = setting(
+        "auto",
+        "where the model and the PPO update run: auto (CUDA when available, else CPU), cpu, cuda or "
+        "cuda:K; rollouts are gathered on the CPU, checkpoints hold CPU tensors",
     )
     max_minutes: float = setting(0.0, "stop after this wall time, with a checkpoint written (0 = no limit)")
 
@@ -318,6 +328,9 @@ def validate(config: TrainConfig) -> None:
         raise ConfigError(f"ppo.batch_size: must be <= ppo.buffer_size ({buffer}), got {batch}")
     if config.run.seed < 0 or config.run.torch_threads < 0:
         raise ConfigError("run.seed and run.torch_threads: must be >= 0")
+    if not DEVICE_PATTERN.fullmatch(config.run.device):
+        choices = "auto, cpu, cuda or cuda:K (K a device index)"
+        raise ConfigError(f"run.device: must be {choices}, got {_show(config.run.device)}")
     if config.env.reset_every < 0:
         raise ConfigError(f"env.reset_every: must be >= 0, got {config.env.reset_every!r}")
     validate_action_head(config)

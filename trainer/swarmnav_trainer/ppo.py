@@ -29,6 +29,10 @@ class Batch:
     def rows(self, index: torch.Tensor) -> Batch:
         return Batch(*(getattr(self, f)[index] for f in Batch.__dataclass_fields__))
 
+    def to(self, device: torch.device) -> Batch:
+        """The batch on ``device`` (itself, its very tensors, when already there)."""
+        return Batch(*(getattr(self, f).to(device) for f in Batch.__dataclass_fields__))
+
 
 def clipped_surrogate(
     new_log_probs: torch.Tensor, old_log_probs: torch.Tensor, advantages: torch.Tensor, clip: float
@@ -65,7 +69,8 @@ def ppo_update(
     totals = np.zeros(5)
     count = 0
     for _ in range(config.epochs):
-        order = torch.randperm(len(batch), generator=generator)
+        # Drawn on the CPU generator whatever the device: a GPU learner shuffles as a CPU one.
+        order = torch.randperm(len(batch), generator=generator).to(batch.obs.device)
         for start in range(0, len(batch), config.batch_size):
             mb = batch.rows(order[start : start + config.batch_size])
             new_log_probs, entropy, values = model.evaluate(mb.obs, mb.action_mask, mb.actions)

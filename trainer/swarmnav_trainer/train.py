@@ -14,6 +14,7 @@ of the last completed update.
 from __future__ import annotations
 
 import contextlib
+import copy
 import math
 import sys
 import time
@@ -32,6 +33,7 @@ from .addresses import expand_addresses
 from .advantages import gae
 from .checkpoint import TrainState, read_checkpoint, remove_partial_writes, restore_state, save_checkpoint
 from .config import TrainConfig, dump_yaml
+from .device import CPU, resolve_device
 from .local_server import LocalServer
 from .mixture import Draw, ScenarioWindow, check_scenarios, draw
 from .model import ActorCritic, action_size
@@ -154,10 +156,14 @@ def _close_quietly(client: Client) -> None:
         client.close()
 
 
-def make_state(config: TrainConfig, observation_size: int, action_count: int) -> TrainState:
+def make_state(
+    config: TrainConfig, observation_size: int, action_count: int, device: torch.device = CPU
+) -> TrainState:
+    """A fresh learner: the weights drawn on the CPU from ``run.seed`` (the same on every
+    device), then moved to ``device``, and its optimiser."""
     torch.manual_seed(config.run.seed)
     np.random.seed(config.run.seed % 2**32)
-    model = ActorCritic(observation_size, action_count, config.model)
+    model = ActorCritic(observation_size, action_count, config.model).to(device)
     optimizer = torch.optim.Adam(model.parameters(), lr=config.ppo.learning_rate, eps=1e-5)
     generator = torch.Generator().manual_seed(config.run.seed)
     return TrainState(model, optimizer, generator)
@@ -181,18 +187,23 @@ class TrainingLoop:
         progress: bool | Literal["lines"],
         validator: Validator | None = None,
         local_server: LocalServer | None = None,
+        device: torch.device = CPU,
     ) -> None:
-        self.config, self.clients, self.run_dir = config, clients, run_dir
+        self.config, self.clients, self.run_dir, self.device = config, clients, run_dir, device
         self.validator, self.local_server = validator, local_server
         self.draws = reset_sessions(clients, config, 0)  # each session's scenario and N
         spec = clients[0].behavior_spec
         stack = config.model.frame_stack
         self.action_size = action_size(config.model)  # 0: action ids
-        self.state = make_state(config, spec.observation_size * stack, self.action_size or spec.action_count)
+        inputs = spec.observation_size * stack
+        self.state = make_state(config, inputs, self.action_size or spec.action_count, device)
         if payload is not None:
             restore_state(payload, self.state)
             self.draws = reset_sessions(clients, config, self.state.update)
-        self.collector = Collector(clients, self.state.model, config.ppo.gamma, self.state.generator, stack)
+        # The model that acts in rollouts and validations: the learner itself on the CPU, else
+        # a CPU copy of it, given the learner's weights after every update.
+        self.acting = self.state.model if device == CPU else copy.deepcopy(self.state.model).to(CPU)
+        self.collector = Collector(clients, self.acting, config.ppo.gamma, self.state.generator, stack)
         self.action_count = self.collector.mask_width  # the masks' width (also sent in velocity mode)
         self.rollout = self._fit_rollout(None)
         self.recent_trials: deque[np.ndarray] = deque(maxlen=RECENT_UPDATES)  # trials of the last updates
@@ -265,9 +276,10 @@ class TrainingLoop:
         advantages, returns = gae(
             r.rewards, r.values, r.dones, r.last_values, config.ppo.gamma, config.ppo.gae_lambda
         )
-        losses = ppo_update(
-            state.model, state.optimizer, r.batch(advantages, returns), config.ppo, state.generator
-        )
+        batch = r.batch(advantages, returns).to(self.device)
+        losses = ppo_update(state.model, state.optimizer, batch, config.ppo, state.generator)
+        if self.acting is not state.model:
+            self.acting.load_state_dict(state.model.state_dict())
         done = time.perf_counter()
         state.update += 1
         state.agent_steps += stats.agent_steps
@@ -387,7 +399,7 @@ class TrainingLoop:
         if self.validator is None:
             return {}
         if not stopping and (last or self.state.update % self.config.validation.every == 0):
-            return self.validator(self.state.model)
+            return self.validator(self.acting)
         return dict.fromkeys(self.validator.figure_names(), math.nan)
 
     def keep_best(self, figures: dict[str, float]) -> None:
@@ -478,6 +490,7 @@ def train(
     `open_sessions`).
     """
     check_scenarios(config.env)  # first: a bad scenario name changes nothing
+    device = resolve_device(config.run.device)  # and cuda where there is none
     validator = make_validator(config)  # a bad validation scenario too
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -486,11 +499,11 @@ def train(
     payload = read_checkpoint(run_dir / CHECKPOINT_NAME) if resume else None
     (run_dir / CONFIG_NAME).write_text(dump_yaml(config), encoding="utf-8")
     pick = choose_threads(config.run.torch_threads)  # before the local server starts: it is not "other work"
-    log(f"{pick.threads} torch thread(s) ({pick.reason})")
+    log(f"{pick.threads} torch thread(s) ({pick.reason}); the learner on {device} ({config.run.device})")
     with torch_threads(pick.threads), open_sessions(config, addresses, client_settings) as (
         clients, local_server,
     ):  # fmt: skip
-        loop = TrainingLoop(config, clients, run_dir, payload, progress, validator, local_server)
+        loop = TrainingLoop(config, clients, run_dir, payload, progress, validator, local_server, device)
         loop.run(max_updates, should_stop)
     state = loop.state
     return TrainResult(
