@@ -46,7 +46,8 @@ TABLE_FILES = (
 LAST_ROWS = ("navigate",)
 #: The seed sets' JSON files, rendered after the tables in the order of their names.
 SEED_SETS = "seeds-*.json"
-#: README's columns: heading → (file, row) of the measured figures.
+#: README's columns: heading → (file, row) of the measured figures; for a seed set's file
+#: (docs/seeds-*.json) the row is ``committed``, its committed checkpoint's.
 HEADLINE = {
     "hybrid": ("tables-hybrid-navigate.json", "hybrid"),
     "hybrid, both masks, T = 0.5": (
@@ -57,6 +58,8 @@ HEADLINE = {
         "tables-masked-training-temperature-0.5.json",
         "masked-training, blocked and contact moves masked, temperature 0.5",
     ),
+    "general, a0 = ORCA, T = 0.3": ("seeds-general-orca.json", "committed"),
+    "ORCA": ("tables-orca.json", "orca"),
 }
 HEADLINE_PAPER = "4 FC"
 
@@ -119,10 +122,21 @@ def _cell(figures: dict) -> str:
     return f"{figures['success_rate']:.3f} · {figures['collision_rate']:.3f} · {edp_text}"
 
 
+def headline_rows(docs: Path, name: str) -> Rows:
+    """A `HEADLINE` file's rows: a tables file's, or a seed set's committed row."""
+    if not name.startswith("seeds-"):
+        return read_rows(docs, name)
+    tables = read_set(docs / name)["tables"]
+    return {
+        scenario: {"committed": {int(n): figures["committed"] for n, figures in by_n.items()}}
+        for scenario, by_n in tables.items()
+    }
+
+
 def headline_markdown(docs: Path = DOCS) -> str:
     """README's table: per table and N, success · collision · EDP of the paper's 4 FC and of
     `HEADLINE`'s rows."""
-    columns = {heading: read_rows(docs, name) for heading, (name, _) in HEADLINE.items()}
+    columns = {heading: headline_rows(docs, name) for heading, (name, _) in HEADLINE.items()}
     lines = [
         f"| table | N | paper: {HEADLINE_PAPER} | {' | '.join(HEADLINE)} |",
         "|---|---:|---|" + "---|" * len(HEADLINE),
