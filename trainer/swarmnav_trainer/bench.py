@@ -1,8 +1,10 @@
-"""`swarmnav-train-bench train`: trainer throughput (collection + learning) in agent-steps/s;
+"""`swarmnav-train-bench train`: trainer throughput (collection + learning) in agent-steps/s,
+optionally through a latency proxy at several round trips;
 `swarmnav-train-bench model`: where a PPO update's time goes (matrix products, the update, `act`)."""
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import statistics
 import tempfile
@@ -17,6 +19,8 @@ from swarmnav_server.sim.observation import observation_size
 
 from .addresses import expand_addresses
 from .config import TrainConfig
+from .latency_proxy import ProxyProcess
+from .local_server import LocalServer
 from .model import ActorCritic
 from .ppo import Batch, ppo_update
 from .reporting import PROGRESS_NAME, read_progress
@@ -53,6 +57,48 @@ def measure_training(
         "epochs": config.ppo.epochs,
         "total_updates": result.updates,
     }
+
+
+def measure_latency(
+    config: TrainConfig, addresses: Sequence[str], round_trips_ms: Sequence[float], updates: int = 20
+) -> dict:
+    """`measure_training` once per round trip, through a `ProxyProcess` per server that adds it.
+
+    0 (the proxy without delay, so every row pays the proxy's own cost) is measured first
+    whether listed or not: each row's ratios are to it. With no ``addresses`` one local
+    server serves every row.
+    """
+    round_trips = [0.0, *sorted({float(ms) for ms in round_trips_ms} - {0.0})]
+    rows = []
+    with contextlib.ExitStack() as stack:
+        targets = list(expand_addresses(addresses))
+        if not targets:
+            targets = [stack.enter_context(LocalServer()).address]
+        for round_trip in round_trips:
+            with contextlib.ExitStack() as proxies:
+                proxied = [proxies.enter_context(ProxyProcess(t, round_trip)).address for t in targets]
+                rows.append({"round_trip_ms": round_trip, **measure_training(config, proxied, updates)})
+    base = rows[0]
+    for row in rows:
+        row["collect_ratio"] = row["collect_agent_steps_per_s"] / base["collect_agent_steps_per_s"]
+        row["ratio"] = row["agent_steps_per_s"] / base["agent_steps_per_s"]
+    return {"rows": rows}
+
+
+def report_latency(result: dict) -> str:
+    first = result["rows"][0]
+    lines = [
+        f"train through a latency proxy: {first['updates']} updates of {first['buffer_size']} agent-steps "
+        f"per round trip, {first['sessions']} sessions of {first['agents_per_session']} agents",
+        f"  {'round trip':>10}  {'collection':>12}  {'vs 0 ms':>7}  {'end to end':>12}  {'vs 0 ms':>7}",
+    ]
+    for row in result["rows"]:
+        lines.append(
+            f"  {row['round_trip_ms']:>7g} ms  {row['collect_agent_steps_per_s']:>12,.0f}  "
+            f"{row['collect_ratio']:>7.2f}  {row['agent_steps_per_s']:>12,.0f}  {row['ratio']:>7.2f}"
+        )
+    lines.append("  (agent-steps/s; every row through the proxy, 0 ms adding no delay)")
+    return "\n".join(lines)
 
 
 def _progress_rows(run_dir: str) -> list[dict]:

@@ -1,7 +1,8 @@
 """`swarmnav-train-bench`: the trainer's benchmarks (the trainer extra: torch).
 
 ``train``: trainer agent-steps/s, collection + PPO updates against servers (default: a local
-one); ``model``: one PPO update, its matrix products and ``act``, in-process on random data
+one), with ``--latency-ms`` through a proxy that adds each round trip in turn; ``model``: one
+PPO update, its matrix products and ``act``, in-process on random data
 of a config's shapes. The simulator's and the server's benchmarks are ``swarmnav-bench``.
 """
 
@@ -11,7 +12,7 @@ import argparse
 import sys
 
 from swarmnav import strict_json
-from swarmnav.cli_args import add_json_flag, positive_int
+from swarmnav.cli_args import add_json_flag, non_negative_float, positive_int
 
 from ..config import load_config
 from .extra import needs_trainer_extra
@@ -25,6 +26,15 @@ def thread_count(text: str) -> int:
         return positive_int(text)
     except (ValueError, argparse.ArgumentTypeError):
         raise argparse.ArgumentTypeError(f"auto or an integer >= 1, got {text}") from None
+
+
+def round_trips(text: str) -> list[float]:
+    """--latency-ms: ``10`` or ``0,2,10``: added round trips in ms, each finite and >= 0."""
+    try:
+        return [non_negative_float(part) for part in text.split(",")]
+    except (ValueError, argparse.ArgumentTypeError):
+        message = f"expected round trips in ms >= 0 like 0,2,10, got {text!r}"
+        raise argparse.ArgumentTypeError(message) from None
 
 
 def add_config(p: argparse.ArgumentParser) -> None:
@@ -49,6 +59,9 @@ def parser() -> argparse.ArgumentParser:
                        help="servers to collect from (default: a local one)")
     train.add_argument("--updates", type=positive_int, default=20,
                        help="updates measured, after 3 of warm-up")
+    train.add_argument("--latency-ms", type=round_trips, default=None, metavar="MS[,MS...]",
+                       help="measure through a loopback proxy adding each round trip (0 is always "
+                       "measured first: the ratios are to it)")
     add_json_flag(train)
     model = sub.add_parser("model", help="one PPO update, matrix products and act, in-process")
     add_config(model)
@@ -70,7 +83,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.threads is not None:
         config.run.torch_threads = args.threads
-    if args.command == "train":
+    if args.command == "train" and args.latency_ms is not None:
+        result = bench.measure_latency(config, args.env, args.latency_ms, args.updates)
+        text = bench.report_latency(result)
+    elif args.command == "train":
         result = bench.measure_training(config, args.env, args.updates)
         text = bench.report(result)
     else:
