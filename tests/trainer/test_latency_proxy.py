@@ -183,3 +183,20 @@ def test_bench_train_refuses_a_bad_round_trip(capsys):
     with pytest.raises(SystemExit):
         bench.main(["train", "--latency-ms", "0,-2"])
     assert "--latency-ms" in capsys.readouterr().err
+
+
+def test_bench_collect_only_times_rollouts_and_their_waiting(server_address, tmp_path, capsys):
+    from swarmnav_trainer.cli import bench
+    from trainer_configs import tiny_config
+
+    path = tmp_path / "tiny.yaml"
+    path.write_text(json.dumps(tiny_config().to_dict()), encoding="utf-8")
+    argv = ["train", "--config", str(path), "--env", server_address, "--updates", "2", "--collect-only"]
+    assert bench.main([*argv, "--latency-ms", "30", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["collect_only"] and [row["rollouts"] for row in result["rows"]] == [2, 2]
+    slow = result["rows"][1]
+    assert slow["agent_steps"] == 2 * 32 * 16  # 32 steps of 2 sessions x 8 agents a rollout
+    assert slow["collect_agent_steps_per_s"] < 16 / 0.030 and slow["wait_share"] > 0.5
+    assert bench.main(argv) == 0
+    assert capsys.readouterr().out.startswith("collection: ")

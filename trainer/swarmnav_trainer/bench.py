@@ -25,7 +25,7 @@ from .model import ActorCritic
 from .ppo import Batch, ppo_update
 from .reporting import PROGRESS_NAME, read_progress
 from .threads import choose_threads, torch_threads
-from .train import make_state, train
+from .train import TrainingLoop, make_state, open_sessions, train
 
 
 def measure_training(
@@ -59,10 +59,65 @@ def measure_training(
     }
 
 
-def measure_latency(
-    config: TrainConfig, addresses: Sequence[str], round_trips_ms: Sequence[float], updates: int = 20
+def measure_collection(
+    config: TrainConfig, addresses: Sequence[str] = (), rollouts: int = 20, warmup: int = 1
 ) -> dict:
-    """`measure_training` once per round trip, through a `ProxyProcess` per server that adds it.
+    """Collect ``warmup + rollouts`` rollouts as `swarmnav-train` does (its `TrainingLoop`),
+    with no update between them; figures are over the last ``rollouts``.
+
+    ``wait_share``: the part of collection spent in `Client.recv`, waiting for replies
+    (and decoding them); the rest is the trainer's own work (forward passes, stacking).
+    """
+    config = copy.deepcopy(config)
+    pick = choose_threads(config.run.torch_threads)
+    with (
+        torch_threads(pick.threads),
+        open_sessions(config, addresses) as (clients, local_server),
+        tempfile.TemporaryDirectory(prefix="swarmnav-bench-collect-") as run_dir,
+    ):
+        loop = TrainingLoop(config, clients, Path(run_dir), None, False, None, local_server)
+        try:
+            seconds = wait = 0.0
+            steps = 0
+            for index in range(warmup + rollouts):
+                started = time.perf_counter()
+                stats = loop.collect()
+                if index >= warmup:
+                    seconds += time.perf_counter() - started
+                    wait += stats.wait_seconds
+                    steps += stats.agent_steps
+        finally:
+            loop.reporter.close()
+    return {
+        "collect_agent_steps_per_s": steps / seconds,
+        "wait_share": wait / seconds,
+        "rollouts": rollouts,
+        "agent_steps": steps,
+        "sessions": len(clients),
+        "agents_per_session": config.env.agents * config.env.worlds,
+        "buffer_size": config.ppo.buffer_size,
+        "threads": pick.threads,
+    }
+
+
+def report_collection(result: dict) -> str:
+    return (
+        f"collection: {result['collect_agent_steps_per_s']:,.0f} agent-steps/s over {result['rollouts']} "
+        f"rollouts of {result['buffer_size']} agent-steps, {result['sessions']} sessions of "
+        f"{result['agents_per_session']} agents, {result['threads']} torch threads; "
+        f"{result['wait_share']:.0%} of it waiting for replies"
+    )
+
+
+def measure_latency(
+    config: TrainConfig,
+    addresses: Sequence[str],
+    round_trips_ms: Sequence[float],
+    updates: int = 20,
+    collect_only: bool = False,
+) -> dict:
+    """`measure_training` (with ``collect_only`` `measure_collection`, ``updates`` rollouts)
+    once per round trip, through a `ProxyProcess` per server that adds it.
 
     0 (the proxy without delay, so every row pays the proxy's own cost) is measured first
     whether listed or not: each row's ratios are to it. With no ``addresses`` one local
@@ -77,25 +132,34 @@ def measure_latency(
         for round_trip in round_trips:
             with contextlib.ExitStack() as proxies:
                 proxied = [proxies.enter_context(ProxyProcess(t, round_trip)).address for t in targets]
-                rows.append({"round_trip_ms": round_trip, **measure_training(config, proxied, updates)})
+                measure = measure_collection if collect_only else measure_training
+                rows.append({"round_trip_ms": round_trip, **measure(config, proxied, updates)})
     base = rows[0]
     for row in rows:
         row["collect_ratio"] = row["collect_agent_steps_per_s"] / base["collect_agent_steps_per_s"]
-        row["ratio"] = row["agent_steps_per_s"] / base["agent_steps_per_s"]
-    return {"rows": rows}
+        if not collect_only:
+            row["ratio"] = row["agent_steps_per_s"] / base["agent_steps_per_s"]
+    return {"collect_only": collect_only, "rows": rows}
 
 
 def report_latency(result: dict) -> str:
-    first = result["rows"][0]
+    first, collect_only = result["rows"][0], result["collect_only"]
+    runs = f"{first['rollouts']} rollouts" if collect_only else f"{first['updates']} updates"
     lines = [
-        f"train through a latency proxy: {first['updates']} updates of {first['buffer_size']} agent-steps "
-        f"per round trip, {first['sessions']} sessions of {first['agents_per_session']} agents",
-        f"  {'round trip':>10}  {'collection':>12}  {'vs 0 ms':>7}  {'end to end':>12}  {'vs 0 ms':>7}",
+        f"train through a latency proxy: {runs} of {first['buffer_size']} agent-steps per round trip, "
+        f"{first['sessions']} sessions of {first['agents_per_session']} agents",
+        f"  {'round trip':>10}  {'collection':>12}  {'vs 0 ms':>7}  "
+        + (f"{'waiting':>7}" if collect_only else f"{'end to end':>12}  {'vs 0 ms':>7}"),
     ]
     for row in result["rows"]:
+        end = (
+            f"{row['wait_share']:>7.0%}"
+            if collect_only
+            else f"{row['agent_steps_per_s']:>12,.0f}  {row['ratio']:>7.2f}"
+        )
         lines.append(
             f"  {row['round_trip_ms']:>7g} ms  {row['collect_agent_steps_per_s']:>12,.0f}  "
-            f"{row['collect_ratio']:>7.2f}  {row['agent_steps_per_s']:>12,.0f}  {row['ratio']:>7.2f}"
+            f"{row['collect_ratio']:>7.2f}  {end}"
         )
     lines.append("  (agent-steps/s; every row through the proxy, 0 ms adding no delay)")
     return "\n".join(lines)

@@ -11,6 +11,7 @@ DecisionSteps row starts the next trial. A timeout (``interrupted``) is not a re
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -123,6 +124,7 @@ class CollectStats:
     trial_returns: list[np.ndarray] = field(default_factory=list)  # undiscounted reward of each ended trial
     reward_sum: float = 0.0
     agent_steps: int = 0
+    wait_seconds: float = 0.0  # in Client.recv: waiting for replies (and decoding them)
 
     def all_trials(self) -> np.ndarray:
         return np.concatenate(self.trials) if self.trials else np.zeros(0, TRIAL_DTYPE)
@@ -219,10 +221,12 @@ class Collector:
 
     def _receive(self, index: int, rollout: Rollout, t: int, stats: CollectStats) -> None:
         client, sl, stack = self.clients[index], self._slices[index], self._stacks[index]
+        started = time.perf_counter()
         try:
             decision, terminal = client.recv()
         except SwarmnavError as error:
             raise StepError(client.target, error) from error
+        stats.wait_seconds += time.perf_counter() - started
         if not np.array_equal(decision.agent_id, self._decisions[index].agent_id):
             raise RuntimeError(f"session {client.session_id}: the set of deciding agents changed")
         terminal_rows = np.searchsorted(decision.agent_id, terminal.agent_id)

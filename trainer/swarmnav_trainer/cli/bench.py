@@ -62,6 +62,9 @@ def parser() -> argparse.ArgumentParser:
     train.add_argument("--latency-ms", type=round_trips, default=None, metavar="MS[,MS...]",
                        help="measure through a loopback proxy adding each round trip (0 is always "
                        "measured first: the ratios are to it)")
+    train.add_argument("--collect-only", action="store_true",
+                       help="collection alone: --updates rollouts with no PPO update between them, "
+                       "and the share of it spent waiting for replies")
     add_json_flag(train)
     model = sub.add_parser("model", help="one PPO update, matrix products and act, in-process")
     add_config(model)
@@ -84,8 +87,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.threads is not None:
         config.run.torch_threads = args.threads
     if args.command == "train" and args.latency_ms is not None:
-        result = bench.measure_latency(config, args.env, args.latency_ms, args.updates)
+        result = bench.measure_latency(config, args.env, args.latency_ms, args.updates, args.collect_only)
         text = bench.report_latency(result)
+    elif args.command == "train" and args.collect_only:
+        result = bench.measure_collection(config, args.env, args.updates)
+        text = bench.report_collection(result)
     elif args.command == "train":
         result = bench.measure_training(config, args.env, args.updates)
         text = bench.report(result)
