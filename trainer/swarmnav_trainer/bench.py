@@ -104,7 +104,7 @@ def report_collection(result: dict) -> str:
     return (
         f"collection: {result['collect_agent_steps_per_s']:,.0f} agent-steps/s over {result['rollouts']} "
         f"rollouts of {result['buffer_size']} agent-steps, {result['sessions']} sessions of "
-        f"{result['agents_per_session']} agents, {result['threads']} torch threads; "
+        f"{result['agents_per_session']} agents, torch threads: {result['threads']}; "
         f"{result['wait_share']:.0%} of it waiting for replies"
     )
 
