@@ -263,7 +263,8 @@ def _astar(tri, nbr, t0, sx, sy, t1, gx, gy, cost, parent, entry, closed, keys, 
     cost[:] = np.inf
     closed[:] = False
     cost[t0], parent[t0], entry[t0, 0], entry[t0, 1] = 0.0, -1, sx, sy
-    size = _heap_push(keys, nodes, 0, 0.0, t0)
+    # np.int64(0), not 0: numba compiles a callee again for each literal argument (Literal[int](0))
+    size = _heap_push(keys, nodes, np.int64(0), 0.0, t0)
     while size > 0:
         u = nodes[0]
         size = _heap_pop(keys, nodes, size)
@@ -412,7 +413,7 @@ def _plan(starts, goals, nbr, comp, boundary, locator):
     out = np.empty((k * (t_count + 3), 2))
     offsets = np.zeros(k + 1, dtype=np.int64)
     lengths = np.empty(k)
-    m = 0
+    m = np.int64(0)  # as in _astar
     for p in range(k):
         m, lengths[p] = _plan_one(starts[p], goals[p], nbr, comp, boundary, locator, work, out, m)
         offsets[p + 1] = m

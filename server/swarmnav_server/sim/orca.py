@@ -179,7 +179,8 @@ def _program3(
             projected[k, 0], projected[k, 1] = px, py
             projected[k, 2], projected[k, 3] = ux / norm, uy / norm
             k += 1
-        failed, x, y = _program2(projected, k, radius, -idy, idx, True)
+        # np.bool_ flags, not True/False: numba compiles a callee again for each literal argument
+        failed, x, y = _program2(projected, k, radius, -idy, idx, np.bool_(True))
         if failed >= k:  # else rounding error: keep the current point
             rx, ry = x, y
         distance = _det(idx, idy, ix - rx, iy - ry)
@@ -198,7 +199,7 @@ def _solve(
 ) -> tuple[float, float]:
     """The velocity closest to (pref_x, pref_y) in ``lines[:count]`` and the disc, or the
     3-D fallback's when there is none."""
-    failed, rx, ry = _program2(lines, count, radius, pref_x, pref_y, False)
+    failed, rx, ry = _program2(lines, count, radius, pref_x, pref_y, np.bool_(False))  # as in _program3
     if failed < count:
         rx, ry = _program3(lines, count, obstacle_count, failed, radius, rx, ry, projected)
     return rx, ry
@@ -479,7 +480,8 @@ def orca_velocities_of(
                 if d2 < reach * reach:
                     _insert(near_d, near_id, count, d2, s if side < 0.0 else -s - 1)
                     count += 1
-            k = 0
+            # np.int64(0), not 0: numba compiles a callee again for each literal argument (Literal[int](0))
+            k = np.int64(0)
             for m in range(count):
                 s = near_id[m]
                 if s >= 0:

@@ -428,8 +428,9 @@ def _finish_step(
     ids = closed.agents[:ended]
     for a in ids:
         restart.pending[a] = True
+    # np.int64(0), not 0: numba compiles a callee again for each literal argument (Literal[int](0))
     status[0], status[1], status[2] = start_trials_from_pools(
-        ids, restart.slot_pairs[ids], 0, restart, state.positions[: params.agent_count], state
+        ids, restart.slot_pairs[ids], np.int64(0), restart, state.positions[: params.agent_count], state
     )
     if status[0] == DONE:
         _sense(everyone, state, static, sense, step.observations, step.seen)
