@@ -77,9 +77,14 @@ proto-baseline: install
 proto: install
 	$(PY) scripts/generate_proto.py
 
+# Byte-code caches on (__pycache__/), even where the environment turns them off
+# (PYTHONDONTWRITEBYTECODE=1): else each of the many Python processes the tests start (servers,
+# trainers, the documented commands) compiles the project's sources again.
+WRITE_BYTECODE := PYTHONDONTWRITEBYTECODE=
+
 test: lint $(CHROMIUM)
-	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup
-	cd $(NODE_CLIENT) && SWARMNAV_SERVER=$(CURDIR)/$(VENV)/bin/swarmnav-server npm test
+	$(WRITE_BYTECODE) $(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup
+	cd $(NODE_CLIENT) && $(WRITE_BYTECODE) SWARMNAV_SERVER=$(CURDIR)/$(VENV)/bin/swarmnav-server npm test
 
 # Builds both images with podman and runs them: the server image driven from the host, then
 # docker-compose.yml with podman-compose (tests/images/). Installs podman's packages as root;
