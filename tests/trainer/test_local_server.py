@@ -88,7 +88,8 @@ def server_children() -> list[int]:
     return found
 
 
-def test_a_local_server_that_died_is_restarted_on_its_address():
+def test_a_local_server_that_died_is_restarted_on_its_address_unless_its_port_was_taken():
+    # One server for both cases (each start imports and warms the simulator up).
     with LocalServer() as server:
         assert server.restart_if_exited() is None  # running: nothing done
         first = server.process.pid
@@ -102,10 +103,6 @@ def test_a_local_server_that_died_is_restarted_on_its_address():
             assert client.behavior_spec.action_count == 6
         finally:
             client.close()
-
-
-def test_a_local_server_whose_port_was_taken_is_not_restarted_and_says_so():
-    with LocalServer() as server:
         port = int(server.address.rsplit(":", 1)[1])
         server.process.kill()
         server.process.wait(timeout=30)
