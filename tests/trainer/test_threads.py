@@ -6,10 +6,12 @@ import sys
 
 import pytest
 from swarmnav_trainer.threads import (
+    INFERENCE_THREADS,
     CoreTimes,
     ThreadPick,
     busy_shares,
     choose_threads,
+    inference_threads,
     pick_threads,
     read_core_times,
     sample_and_pick,
@@ -65,3 +67,13 @@ def test_a_configured_count_is_kept_and_0_is_picked_from_this_machine():
     picked = choose_threads(0)
     assert 1 <= picked.threads <= torch_default_threads()
     assert "cores idle" in picked.reason
+
+
+def test_evaluation_acts_on_one_torch_thread_and_restores_the_count():
+    torch = pytest.importorskip("torch")
+    before = torch.get_num_threads()
+    with inference_threads(True):
+        assert torch.get_num_threads() == INFERENCE_THREADS == 1
+    assert torch.get_num_threads() == before
+    with inference_threads(False):  # a built-in policy: torch left alone
+        assert torch.get_num_threads() == before

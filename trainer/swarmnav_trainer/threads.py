@@ -129,3 +129,15 @@ def torch_threads(count: int) -> Iterator[None]:
         yield
     finally:
         torch.set_num_threads(previous)
+
+
+#: In-process evaluation (`swarmnav-eval`, `swarmnav-tables`) runs torch on one thread: a
+#: step's batch is one world's agents, a few hundred rows at most, too few for a second
+#: thread to help, and a second thread on a busy core stalls the first at every layer.
+INFERENCE_THREADS = 1
+
+
+def inference_threads(uses_torch: bool) -> contextlib.AbstractContextManager[None]:
+    """`torch_threads` (`INFERENCE_THREADS`) for a run that acts with a checkpoint; nothing
+    (and no torch import) for one that does not."""
+    return torch_threads(INFERENCE_THREADS) if uses_torch else contextlib.nullcontext()

@@ -26,6 +26,7 @@ from ..policies import (
     evaluate_policy,
     with_moves_masked,
 )
+from ..threads import inference_threads
 from .extra import needs_trainer_extra
 from .orca_flags import add_orca_arguments, orca_config
 from .protocol import add_protocol_arguments
@@ -186,12 +187,13 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as error:
         print(f"swarmnav-eval: {error}", file=sys.stderr)
         return 2
-    if args.render:
-        return render_episode(args, policy, scenario)
-    results = [
-        evaluate_policy(policy, scenario, n, args.trials, args.worlds, args.seed, args.max_steps)
-        for n in (args.agents or [scenario.agent_count])
-    ]
+    with inference_threads(bool(args.checkpoint)):
+        if args.render:
+            return render_episode(args, policy, scenario)
+        results = [
+            evaluate_policy(policy, scenario, n, args.trials, args.worlds, args.seed, args.max_steps)
+            for n in (args.agents or [scenario.agent_count])
+        ]
     if args.out:
         write_outputs(Path(args.out), policy, scenario, results, args.seed)
     if args.json:

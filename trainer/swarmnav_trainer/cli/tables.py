@@ -19,6 +19,7 @@ from ..policies import (
     with_moves_masked,
 )
 from ..seed_sets import STD_NOTE, aggregate, check_seed_set, set_table, target_summary
+from ..threads import inference_threads
 from .extra import needs_trainer_extra
 from .orca_flags import add_orca_arguments, orca_config
 from .protocol import add_protocol_arguments
@@ -75,6 +76,12 @@ def row_name(name: str, args: argparse.Namespace, tempered: bool) -> str:
 @needs_trainer_extra("swarmnav-tables")
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    with inference_threads(bool(args.checkpoint or args.seed_set)):
+        return measure_tables(args)
+
+
+def measure_tables(args: argparse.Namespace) -> int:
+    """`main` after parsing: the seed set, or every other row."""
     if args.seed_set or args.committed or args.committed_trials:
         try:
             return seed_set_main(args)
