@@ -199,6 +199,7 @@ def static_contacts(config: OrcaConfig, steps: int = 150) -> int:
 def test_the_safety_margin_keeps_orca_off_the_walls():
     """Without a margin ORCA's answer sits on an obstacle's half-plane edge: the agent ends
     the step r from the wall, which rounding turns into a contact; the default margin clears it."""
-    assert OrcaConfig().params(WorldConfig()).radius == WorldConfig().agent_radius + OrcaConfig().safety_margin
+    default = OrcaConfig()
+    assert default.params(WorldConfig()).radius == WorldConfig().agent_radius + default.safety_margin
     assert static_contacts(OrcaConfig(safety_margin=0.0)) > 0
-    assert static_contacts(OrcaConfig()) == 0
+    assert static_contacts(default) == 0
