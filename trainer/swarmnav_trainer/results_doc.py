@@ -58,7 +58,6 @@ HEADLINE = {
         "tables-masked-training-temperature-0.5.json",
         "masked-training, blocked and contact moves masked, temperature 0.5",
     ),
-    "general, a0 = ORCA, T = 0.3": ("seeds-general-orca.json", "committed"),
     "ORCA": ("tables-orca.json", "orca"),
 }
 HEADLINE_PAPER = "4 FC"
