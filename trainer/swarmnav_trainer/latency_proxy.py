@@ -26,6 +26,8 @@ from types import TracebackType
 
 from swarmnav.parent_death import die_with_parent
 
+from .local_server import stop_process
+
 CHUNK_BYTES = 64 * 1024
 MAX_QUEUED_CHUNKS = 256  # per direction: at most 16 MiB held
 READY_PREFIX = "latency proxy listening on "
@@ -202,16 +204,7 @@ class ProxyProcess:
         return line[len(READY_PREFIX) :].strip()
 
     def close(self) -> None:
-        if self.process.poll() is None:
-            self.process.terminate()
-            try:
-                self.process.wait(10)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait()
-        for stream in (self.process.stdout, self.process.stderr):
-            if stream is not None:
-                stream.close()
+        stop_process(self.process)
 
     def __enter__(self) -> ProxyProcess:
         return self
