@@ -46,8 +46,7 @@ TABLE_FILES = (
 LAST_ROWS = ("navigate",)
 #: The seed sets' JSON files, rendered after the tables in the order of their names.
 SEED_SETS = "seeds-*.json"
-#: README's columns: heading → (file, row) of the measured figures; for a seed set's file
-#: (docs/seeds-*.json) the row is ``committed``, its committed checkpoint's.
+#: README's columns: heading → (file, row) of the measured figures.
 HEADLINE = {
     "hybrid": ("tables-hybrid-navigate.json", "hybrid"),
     "hybrid, both masks, T = 0.5": (
@@ -121,21 +120,10 @@ def _cell(figures: dict) -> str:
     return f"{figures['success_rate']:.3f} · {figures['collision_rate']:.3f} · {edp_text}"
 
 
-def headline_rows(docs: Path, name: str) -> Rows:
-    """A `HEADLINE` file's rows: a tables file's, or a seed set's committed row."""
-    if not name.startswith("seeds-"):
-        return read_rows(docs, name)
-    tables = read_set(docs / name)["tables"]
-    return {
-        scenario: {"committed": {int(n): figures["committed"] for n, figures in by_n.items()}}
-        for scenario, by_n in tables.items()
-    }
-
-
 def headline_markdown(docs: Path = DOCS) -> str:
     """README's table: per table and N, success · collision · EDP of the paper's 4 FC and of
     `HEADLINE`'s rows."""
-    columns = {heading: headline_rows(docs, name) for heading, (name, _) in HEADLINE.items()}
+    columns = {heading: read_rows(docs, name) for heading, (name, _) in HEADLINE.items()}
     lines = [
         f"| table | N | paper: {HEADLINE_PAPER} | {' | '.join(HEADLINE)} |",
         "|---|---:|---|" + "---|" * len(HEADLINE),
