@@ -192,3 +192,19 @@ def test_two_updates_in_velocity_mode_on_the_local_server_then_validation_in_pro
     policy = checkpoint_policy(tmp_path / BEST_NAME)
     assert policy.world_config.action_mode == "velocity"
     assert isinstance(policy.start(), VelocityCheckpointPolicy)
+
+
+def test_a_head_that_does_not_fit_the_sessions_action_mode_is_refused_by_name(tmp_path):
+    """With no ``env.world.action_mode`` the config cannot check the head; the trainer checks
+    it against the session's behaviour spec (discrete here: the world's default)."""
+    from swarmnav_trainer.config import load_config
+    from swarmnav_trainer.train import train
+
+    overrides = {
+        "env.agents": 4, "env.worlds": 1, "env.sessions": 1, "env.arena_size": 30.0,
+        "model.action_head": "gaussian", "model.hidden_units": 16, "model.layers": 1,
+        "model.frame_stack": 1, "ppo.buffer_size": 64, "ppo.batch_size": 64,
+    }  # fmt: skip
+    with pytest.raises(ValueError, match="model.action_head: 'gaussian' does not fit the session's discrete"):
+        train(load_config(None, overrides), tmp_path, progress=False, max_updates=1)
+    assert not (tmp_path / "checkpoint.pt").exists()

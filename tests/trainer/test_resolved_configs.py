@@ -27,6 +27,7 @@ CHECKPOINTS = {
     "basic-hybrid-4fc.pt": "basic.yaml",
     "basic-pure-rl-4fc.pt": "pure_rl.yaml",
     "basic-hybrid-masked-4fc.pt": "basic_masked.yaml",
+    "general-orca-4fc.pt": "general_orca.yaml",
 }
 
 
@@ -48,7 +49,10 @@ def test_each_committed_checkpoint_was_trained_with_its_config(checkpoint, confi
     stored = read_checkpoint(ROOT / "checkpoints" / checkpoint)["config"]
     # from_dict fills the keys added since (validation.temperature) with their defaults
     trained = json.loads(json.dumps(TrainConfig.from_dict(stored).to_dict()))
-    assert trained == json.loads(GOLDEN.read_text(encoding="utf-8"))[config]
+    shipped = json.loads(GOLDEN.read_text(encoding="utf-8"))[config]
+    # a machine's knob, given on the command line of some runs: not the config's
+    trained["run"].pop("torch_threads"), shipped["run"].pop("torch_threads")
+    assert trained == shipped
 
 
 def test_the_config_reference_in_docs_training_md_is_current():

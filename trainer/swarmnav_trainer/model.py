@@ -71,12 +71,8 @@ VELOCITY_SIZE = 2  # a Gaussian head's action: the velocity (vx, vy)
 
 def action_size(config: ModelConfig) -> int:
     """The length of one action vector for ``config``'s head: `VELOCITY_SIZE` for a Gaussian
-    head, 0 (action ids) for a categorical one.
-
-    Once sessions report their action mode in the behaviour spec (a continuous action
-    size in velocity mode), the trainer should take the size from the spec and refuse a
-    head that does not fit it; until then the head is the config's choice.
-    """
+    head, 0 (action ids) for a categorical one. The trainer refuses a head whose size is
+    not the session's (the behaviour spec's ``continuous_size``)."""
     return VELOCITY_SIZE if config.action_head == "gaussian" else 0
 
 

@@ -195,6 +195,13 @@ class TrainingLoop:
         spec = clients[0].behavior_spec
         stack = config.model.frame_stack
         self.action_size = action_size(config.model)  # 0: action ids
+        if spec.continuous_size != self.action_size:
+            mode = "velocity" if spec.continuous_size else "discrete"
+            raise ValueError(
+                f"model.action_head: {config.model.action_head!r} does not fit the session's {mode} "
+                f"action mode (continuous size {spec.continuous_size}); use "
+                f"{'gaussian' if spec.continuous_size else 'categorical'}"
+            )
         inputs = spec.observation_size * stack
         self.state = make_state(config, inputs, self.action_size or spec.action_count, device)
         if payload is not None:
