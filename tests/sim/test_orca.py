@@ -155,7 +155,8 @@ def test_the_compiled_kernel_matches_its_numpy_twin(scenario, agents, arena, fal
             flat = world.positions.reshape(-1, 2)
             heading, speed = world.headings.reshape(-1), world.velocity
             current = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=1)
-            args = (flat, world.goals, world.waypoints, world.waypoint_count, world.waypoint_next, 1.0)
+            args = (flat, world.goals, world.waypoints, world.waypoint_count, world.waypoint_next, 1.0,
+                    world.trial_steps, params.perturbation)  # fmt: skip
             preferred = orca.preferred_velocities(*args)
             np.testing.assert_allclose(preferred, orca_reference.preferred_velocities(*args), atol=1e-12)
             state = (world.positions, current, preferred, world.static, params)
@@ -183,6 +184,63 @@ def test_orca_config_refuses_bad_values_by_name():
         OrcaConfig(time_horizon_obstacles=math.nan)
     with pytest.raises(ValueError, match="orca.safety_margin"):
         OrcaConfig(safety_margin=-0.1)
+    for bad in (-1e-4, math.inf, math.nan, "0.1", True):
+        with pytest.raises(ValueError, match="orca.perturbation"):
+            OrcaConfig(perturbation=bad)
+
+
+def circle_arrivals(config: OrcaConfig, steps: int) -> tuple[dict[int, int], np.ndarray]:
+    """Outcomes of ORCA's first trials on `circle_transport` (20 agents, each to its antipode)
+    in ``steps`` steps, and the positions after them."""
+    world = World(builtin_scenarios()["circle_transport"], agent_count=20, seed=0)
+    world.reset()
+    policy, first = OrcaPolicy(config), {}
+    for _ in range(steps):
+        batch = world.step_velocities(policy.velocities(world))
+        for record in batch.trials:
+            first.setdefault(int(record["agent_id"]), int(record["outcome"]))
+    return first, world.positions.copy()
+
+
+def test_the_perturbation_breaks_the_symmetric_circle_deadlock():
+    """Without it the 20 agents close into a ring of touching (r + margin) discs about the
+    centre and stand there: nobody arrives. With the default, all 20 arrive within 300 steps
+    (a straight crossing takes 160), none colliding; the same config gives the same walk."""
+    stuck, _ = circle_arrivals(OrcaConfig(perturbation=0.0), 300)
+    assert stuck == {}
+    arrived, positions = circle_arrivals(OrcaConfig(), 300)
+    assert arrived == dict.fromkeys(range(20), int(Outcome.ARRIVED))
+    again, positions_again = circle_arrivals(OrcaConfig(), 300)
+    assert again == arrived
+    np.testing.assert_array_equal(positions_again, positions)
+
+
+def test_a0_backed_by_orca_gets_round_the_circle_too():
+    """``a0_mode: orca`` uses the default perturbation: every agent choosing a0 arrives."""
+    circle = builtin_scenarios()["circle_transport"]
+    world = World(circle, WorldConfig(a0_mode="orca"), agent_count=20, seed=0)
+    batch, first = world.reset(), {}
+    for _ in range(300):
+        batch = world.step(navigate_policy(batch.observations, batch.action_mask))
+        for record in batch.trials:
+            first.setdefault(int(record["agent_id"]), int(record["outcome"]))
+    assert first == dict.fromkeys(range(20), int(Outcome.ARRIVED))
+
+
+def test_the_perturbation_is_a_deterministic_draw_of_row_and_step():
+    """Lengths within [0, P], angles all round, the kernel's draw equal to its twin's."""
+    steps = np.tile(np.arange(500, dtype=np.int32), 4)
+    shifts = orca_reference.perturbations(steps, 1e-4)
+    lengths = np.hypot(shifts[:, 0], shifts[:, 1])
+    assert lengths.max() <= 1e-4 and lengths.mean() == pytest.approx(5e-5, rel=0.1)
+    angles = np.arctan2(shifts[:, 1], shifts[:, 0])
+    assert np.histogram(angles, bins=8, range=(-np.pi, np.pi))[0].min() > 150
+    assert len(np.unique(shifts[:, 0])) == len(steps)  # every row and step draws anew
+    zeros = np.zeros((len(steps), 2))
+    at_rest = (zeros, zeros, np.zeros((len(steps), 1, 2)), np.zeros(len(steps), np.int64),
+               np.zeros(len(steps), np.int64), 1.0, steps)  # fmt: skip
+    np.testing.assert_allclose(orca.preferred_velocities(*at_rest, 1e-4), shifts, rtol=0, atol=1e-18)
+    np.testing.assert_array_equal(orca.preferred_velocities(*at_rest, 0.0), zeros)
 
 
 def static_contacts(config: OrcaConfig, steps: int = 150) -> int:

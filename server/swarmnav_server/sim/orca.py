@@ -44,6 +44,7 @@ class OrcaParams(NamedTuple):
     time_horizon: float  # tau: agents avoid collisions with agents within this many steps
     time_horizon_obstacles: float  # tau_obst: the same for static edges
     time_step: float  # dt
+    perturbation: float  # the largest vector added to a preferred velocity (`OrcaConfig`)
 
 
 @dataclass(frozen=True)
@@ -54,6 +55,15 @@ class OrcaConfig:
     answer lies on the edge of its half-planes whenever it has to avoid something, so with
     no margin an agent ends a step exactly r from a wall (or 2r from another agent) and
     rounding makes that a contact; 0 is the reference library's rule.
+
+    ``perturbation`` (world units per step) adds to each agent's preferred velocity, every
+    step, a vector of angle uniform in [0, 2 pi) and length uniform in [0, perturbation],
+    as the reference library's examples do ("to avoid deadlocks due to equilibria"): in a
+    perfectly symmetric crowd (agents on a circle going to the antipodes) ORCA's answer is
+    symmetric too, and the agents close into a ring of touching discs where every one's
+    velocity decays to 0. The draw is a hash of the agent's row (world * N + agent) and its
+    trial step, not a random generator: runs stay reproducible, and the `orca` policy and
+    ``a0_mode: orca`` draw alike. 0 turns it off.
     """
 
     neighbour_distance: float = 15.0
@@ -63,17 +73,19 @@ class OrcaConfig:
     radius: float | None = None
     max_speed: float | None = None
     safety_margin: float = 0.1
+    perturbation: float = 1e-4
 
     def __post_init__(self) -> None:
         for name in ("neighbour_distance", "time_horizon", "time_horizon_obstacles", "radius", "max_speed"):
             value = getattr(self, name)
             if value is None and name in ("radius", "max_speed"):
                 continue
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            if not (_is_number(value) and math.isfinite(value) and value > 0):
                 raise ValueError(f"orca.{name}: must be a finite number > 0, got {value!r}")
-        margin = self.safety_margin
-        if not (isinstance(margin, int | float) and math.isfinite(margin) and margin >= 0):
-            raise ValueError(f"orca.safety_margin: must be a finite number >= 0, got {margin!r}")
+        for name in ("safety_margin", "perturbation"):
+            value = getattr(self, name)
+            if not (_is_number(value) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"orca.{name}: must be a finite number >= 0, got {value!r}")
         if not isinstance(self.max_neighbours, int) or self.max_neighbours < 0:
             raise ValueError(f"orca.max_neighbours: must be an integer >= 0, got {self.max_neighbours!r}")
 
@@ -87,7 +99,12 @@ class OrcaConfig:
             time_horizon=float(self.time_horizon),
             time_horizon_obstacles=float(self.time_horizon_obstacles),
             time_step=1.0,
+            perturbation=float(self.perturbation),
         )
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 # ----------------------------------------------------------------- the linear programs
@@ -547,6 +564,18 @@ def _segment_distance2(x0: float, y0: float, x1: float, y1: float, x: float, y: 
     return ex * ex + ey * ey
 
 
+@nb.njit(cache=True, inline="always")
+def _mix(z: np.uint64) -> np.uint64:
+    """SplitMix64's finaliser: a well-spread 64-bit hash of ``z``."""
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+GOLDEN = 0x9E3779B97F4A7C15  # SplitMix64's increment
+UNIT = 2.0**-53  # a 53-bit integer times this is uniform in [0, 1)
+
+
 @nb.njit(cache=True)
 def preferred_velocities(
     positions: np.ndarray,
@@ -555,11 +584,15 @@ def preferred_velocities(
     waypoint_count: np.ndarray,
     waypoint_next: np.ndarray,
     speed: float,
+    trial_steps: np.ndarray,
+    perturbation: float,
 ) -> np.ndarray:
     """(A, 2): toward each agent's next waypoint (its goal once the path is done), at
-    ``speed``, or shorter to stop on the waypoint when it is closer than that (compiled)."""
+    ``speed``, or shorter to stop on the waypoint when it is closer than that, plus the
+    `OrcaConfig.perturbation` vector of the agent's row and ``trial_steps`` (compiled)."""
     total = positions.shape[0]
     out = np.zeros((total, 2))
+    golden = np.uint64(GOLDEN)
     for a in range(total):
         k = waypoint_next[a]
         target = waypoints[a, k] if k < waypoint_count[a] else goals[a]
@@ -568,4 +601,12 @@ def preferred_velocities(
         gap = math.sqrt(dx * dx + dy * dy)
         scale = 1.0 if gap <= speed else speed / gap
         out[a, 0], out[a, 1] = dx * scale, dy * scale
+        if perturbation > 0.0:
+            key = (np.uint64(a) << np.uint64(32)) | np.uint64(trial_steps[a])
+            first = _mix((key + np.uint64(1)) * golden)
+            second = _mix(first + golden)
+            angle = 2.0 * math.pi * ((first >> np.uint64(11)) * UNIT)
+            length = perturbation * (second >> np.uint64(11)) * UNIT
+            out[a, 0] += length * math.cos(angle)
+            out[a, 1] += length * math.sin(angle)
     return out

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .orca import EPSILON, OrcaParams
+from .orca import EPSILON, GOLDEN, UNIT, OrcaParams
 from .state import StaticArrays
 
 Line = tuple[np.ndarray, np.ndarray]  # (point, unit direction): allowed velocities lie left of it
@@ -266,9 +266,26 @@ def orca_velocities(
     return out
 
 
+def _mix(z: np.ndarray) -> np.ndarray:
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+def perturbations(trial_steps: np.ndarray, perturbation: float) -> np.ndarray:
+    """(A, 2): the vectors `orca.preferred_velocities` adds (uint64 arrays wrap silently)."""
+    rows = np.arange(len(trial_steps), dtype=np.uint64)
+    key = (rows << np.uint64(32)) | trial_steps.astype(np.uint64)
+    first = _mix((key + np.uint64(1)) * np.uint64(GOLDEN))
+    second = _mix(first + np.uint64(GOLDEN))
+    angle = 2.0 * np.pi * ((first >> np.uint64(11)).astype(np.float64) * UNIT)
+    length = perturbation * ((second >> np.uint64(11)).astype(np.float64) * UNIT)
+    return np.stack([length * np.cos(angle), length * np.sin(angle)], axis=1)
+
+
 def preferred_velocities(
     positions: np.ndarray, goals: np.ndarray, waypoints: np.ndarray, waypoint_count: np.ndarray,
-    waypoint_next: np.ndarray, speed: float,
+    waypoint_next: np.ndarray, speed: float, trial_steps: np.ndarray, perturbation: float,
 ) -> np.ndarray:  # fmt: skip
     """As `orca.preferred_velocities`."""
     rows = np.arange(len(positions))
@@ -278,4 +295,5 @@ def preferred_velocities(
     delta = target - positions
     gap = np.hypot(delta[:, 0], delta[:, 1])
     scale = np.where(gap <= speed, 1.0, speed / np.where(gap > 0, gap, 1.0))
-    return delta * scale[:, None]
+    preferred = delta * scale[:, None]
+    return preferred + perturbations(trial_steps, perturbation) if perturbation > 0 else preferred

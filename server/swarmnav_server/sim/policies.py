@@ -67,8 +67,9 @@ class OrcaPolicy(VelocityPolicy):
         heading, speed = world.headings.reshape(-1), world.velocity
         current = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=1)
         preferred = preferred_velocities(
-            flat, world.goals, world.waypoints, world.waypoint_count, world.waypoint_next, params.max_speed
-        )
+            flat, world.goals, world.waypoints, world.waypoint_count, world.waypoint_next, params.max_speed,
+            world.trial_steps, params.perturbation,
+        )  # fmt: skip
         return orca_velocities(positions, current, preferred, world.static, params)
 
 

@@ -211,8 +211,9 @@ def _advance_a0_orca(
     positions = state.positions
     current = current_velocities(state.headings, state.velocity, actions, params.speed)
     preferred = preferred_velocities(
-        positions, state.goals, state.waypoints, state.waypoint_count, state.waypoint_next, orca.max_speed
-    )
+        positions, state.goals, state.waypoints, state.waypoint_count, state.waypoint_next, orca.max_speed,
+        state.trial_steps, orca.perturbation,
+    )  # fmt: skip
     chosen = orca_velocities_of(
         positions.reshape(total // n, n, 2), current, preferred, static, orca, navigating
     )

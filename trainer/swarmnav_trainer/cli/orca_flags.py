@@ -10,8 +10,8 @@ from swarmnav_server.sim.orca import OrcaConfig
 
 def add_orca_arguments(p: argparse.ArgumentParser) -> None:
     """--orca-neighbour-distance, --orca-max-neighbours, --orca-time-horizon,
-    --orca-time-horizon-obstacles, --orca-safety-margin, with `OrcaConfig`'s defaults (radius r,
-    max speed v0)."""
+    --orca-time-horizon-obstacles, --orca-safety-margin, --orca-perturbation, with `OrcaConfig`'s
+    defaults (radius r, max speed v0)."""
     defaults = OrcaConfig()
     group = p.add_argument_group("ORCA (the built-in policy orca)")
     group.add_argument("--orca-neighbour-distance", type=positive_float, default=defaults.neighbour_distance,
@@ -25,6 +25,10 @@ def add_orca_arguments(p: argparse.ArgumentParser) -> None:
                        help="avoid static edges this many steps ahead (default %(default)s)")
     group.add_argument("--orca-safety-margin", type=non_negative_float, default=defaults.safety_margin,
                        metavar="M", help="keep discs of r + M clear; 0 is the reference library's rule "
+                       "(default %(default)s)")
+    group.add_argument("--orca-perturbation", type=non_negative_float, default=defaults.perturbation,
+                       metavar="P", help="add to each preferred velocity, every step, a vector of length "
+                       "up to P (a deterministic draw), which breaks symmetric deadlocks; 0: none "
                        "(default %(default)s)")  # fmt: skip
 
 
@@ -36,4 +40,5 @@ def orca_config(args: argparse.Namespace) -> OrcaConfig:
         time_horizon=args.orca_time_horizon,
         time_horizon_obstacles=args.orca_time_horizon_obstacles,
         safety_margin=args.orca_safety_margin,
+        perturbation=args.orca_perturbation,
     )

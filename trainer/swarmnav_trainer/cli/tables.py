@@ -102,11 +102,15 @@ def measure_tables(args: argparse.Namespace) -> int:
         policies["navigate"] = builtin_policy("navigate")
     if args.orca:
         orca = orca_config(args)
-        name = (
-            "orca"
-            if orca.safety_margin == OrcaConfig.safety_margin
-            else f"orca, safety margin {orca.safety_margin:g}"
-        )
+        changed = [
+            f"{label} {value:g}"
+            for label, value, default in (
+                ("safety margin", orca.safety_margin, OrcaConfig.safety_margin),
+                ("perturbation", orca.perturbation, OrcaConfig.perturbation),
+            )
+            if value != default
+        ]
+        name = ", ".join(["orca", *changed])
         policies[name] = builtin_policy("orca", orca=orca)
     if args.mask_blocked_moves or args.mask_contact_moves:
         policies = {
