@@ -227,21 +227,23 @@ def test_a0_backed_by_orca_gets_round_the_circle_too():
     assert first == dict.fromkeys(range(20), int(Outcome.ARRIVED))
 
 
-def test_the_perturbation_is_a_deterministic_draw_of_row_and_step():
-    """Lengths within [0, P], angles all round, the kernel's draw equal to its twin's."""
-    steps = np.tile(np.arange(500, dtype=np.int32), 4)
-    shifts = orca_reference.perturbations(steps, 1e-4)
+def test_the_perturbation_is_a_deterministic_draw_of_centre_and_step():
+    """Lengths within [0, P], angles all round, a new draw at each centre and step, the
+    kernel's draw equal to its twin's."""
+    rng = np.random.default_rng(0)
+    count = 2000
+    centres = np.repeat(rng.uniform(-100.0, 100.0, (4, 2)), count // 4, axis=0)
+    steps = np.tile(np.arange(count // 4, dtype=np.int32), 4)
+    shifts = orca_reference.perturbations(centres, steps, 1e-4)
     lengths = np.hypot(shifts[:, 0], shifts[:, 1])
     assert lengths.max() <= 1e-4 and lengths.mean() == pytest.approx(5e-5, rel=0.1)
     angles = np.arctan2(shifts[:, 1], shifts[:, 0])
     assert np.histogram(angles, bins=8, range=(-np.pi, np.pi))[0].min() > 150
-    assert len(np.unique(shifts[:, 0])) == len(steps)  # every row and step draws anew
-    zeros = np.zeros((len(steps), 2))
-    at_rest = (zeros, zeros, np.zeros((len(steps), 1, 2)), np.zeros(len(steps), np.int64),
-               np.zeros(len(steps), np.int64), 1.0, steps)  # fmt: skip
+    assert len(np.unique(shifts[:, 0])) == count
+    targets = np.zeros((count, 1, 2))
+    at_rest = (centres, centres, targets, np.zeros(count, np.int64), np.zeros(count, np.int64), 1.0, steps)
     np.testing.assert_allclose(orca.preferred_velocities(*at_rest, 1e-4), shifts, rtol=0, atol=1e-18)
-    np.testing.assert_array_equal(orca.preferred_velocities(*at_rest, 0.0), zeros)
-
+    np.testing.assert_array_equal(orca.preferred_velocities(*at_rest, 0.0), np.zeros((count, 2)))
 
 def static_contacts(config: OrcaConfig, steps: int = 150) -> int:
     """Static collisions of ORCA on `pillars` (80 agents, 2 worlds) in ``steps`` steps."""

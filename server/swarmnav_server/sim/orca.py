@@ -61,9 +61,9 @@ class OrcaConfig:
     as the reference library's examples do ("to avoid deadlocks due to equilibria"): in a
     perfectly symmetric crowd (agents on a circle going to the antipodes) ORCA's answer is
     symmetric too, and the agents close into a ring of touching discs where every one's
-    velocity decays to 0. The draw is a hash of the agent's row (world * N + agent) and its
+    velocity decays to 0. The draw is a hash of the bits of the agent's centre and of its
     trial step, not a random generator: runs stay reproducible, and the `orca` policy and
-    ``a0_mode: orca`` draw alike. 0 turns it off.
+    ``a0_mode: orca`` (in parallel chunks too) draw alike. 0 turns it off.
     """
 
     neighbour_distance: float = 15.0
@@ -589,10 +589,13 @@ def preferred_velocities(
 ) -> np.ndarray:
     """(A, 2): toward each agent's next waypoint (its goal once the path is done), at
     ``speed``, or shorter to stop on the waypoint when it is closer than that, plus the
-    `OrcaConfig.perturbation` vector of the agent's row and ``trial_steps`` (compiled)."""
+    `OrcaConfig.perturbation` vector drawn from the bits of its centre and its
+    ``trial_steps`` (compiled)."""
     total = positions.shape[0]
     out = np.zeros((total, 2))
     golden = np.uint64(GOLDEN)
+    here = np.empty(2)  # one agent's centre, read as bits by `bits`
+    bits = here.view(np.uint64)
     for a in range(total):
         k = waypoint_next[a]
         target = waypoints[a, k] if k < waypoint_count[a] else goals[a]
@@ -602,8 +605,8 @@ def preferred_velocities(
         scale = 1.0 if gap <= speed else speed / gap
         out[a, 0], out[a, 1] = dx * scale, dy * scale
         if perturbation > 0.0:
-            key = (np.uint64(a) << np.uint64(32)) | np.uint64(trial_steps[a])
-            first = _mix((key + np.uint64(1)) * golden)
+            here[0], here[1] = positions[a, 0], positions[a, 1]
+            first = _mix(_mix(_mix(bits[0] * golden + golden) ^ bits[1]) ^ np.uint64(trial_steps[a]))
             second = _mix(first + golden)
             angle = 2.0 * math.pi * ((first >> np.uint64(11)) * UNIT)
             length = perturbation * (second >> np.uint64(11)) * UNIT

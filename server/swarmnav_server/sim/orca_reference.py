@@ -272,12 +272,12 @@ def _mix(z: np.ndarray) -> np.ndarray:
     return z ^ (z >> np.uint64(31))
 
 
-def perturbations(trial_steps: np.ndarray, perturbation: float) -> np.ndarray:
+def perturbations(positions: np.ndarray, trial_steps: np.ndarray, perturbation: float) -> np.ndarray:
     """(A, 2): the vectors `orca.preferred_velocities` adds (uint64 arrays wrap silently)."""
-    rows = np.arange(len(trial_steps), dtype=np.uint64)
-    key = (rows << np.uint64(32)) | trial_steps.astype(np.uint64)
-    first = _mix((key + np.uint64(1)) * np.uint64(GOLDEN))
-    second = _mix(first + np.uint64(GOLDEN))
+    golden = np.uint64(GOLDEN)
+    bits = np.ascontiguousarray(positions, dtype=np.float64).view(np.uint64)
+    first = _mix(_mix(_mix(bits[:, 0] * golden + golden) ^ bits[:, 1]) ^ trial_steps.astype(np.uint64))
+    second = _mix(first + golden)
     angle = 2.0 * np.pi * ((first >> np.uint64(11)).astype(np.float64) * UNIT)
     length = perturbation * ((second >> np.uint64(11)).astype(np.float64) * UNIT)
     return np.stack([length * np.cos(angle), length * np.sin(angle)], axis=1)
@@ -296,4 +296,4 @@ def preferred_velocities(
     gap = np.hypot(delta[:, 0], delta[:, 1])
     scale = np.where(gap <= speed, 1.0, speed / np.where(gap > 0, gap, 1.0))
     preferred = delta * scale[:, None]
-    return preferred + perturbations(trial_steps, perturbation) if perturbation > 0 else preferred
+    return preferred + perturbations(positions, trial_steps, perturbation) if perturbation > 0 else preferred
