@@ -33,6 +33,20 @@ def test_eval_refuses_a_bad_orca_flag(flag, capsys):
     assert flag in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("value", ["-1e-4", "nan"])
+def test_eval_refuses_a_bad_orca_perturbation(value, capsys):
+    with pytest.raises(SystemExit):
+        eval_cli.main(["--policy", "orca", "--orca-perturbation", value])
+    assert "--orca-perturbation" in capsys.readouterr().err
+
+
+def test_tables_name_an_orca_row_after_a_perturbation_not_the_default(tmp_path, capsys):
+    out = tmp_path / "tables.json"
+    flags = ["--orca", "--orca-perturbation", "0", "--scenario", "four_wall", "--trials", "5"]
+    assert tables.main([*flags, "--json", str(out)]) == 0
+    assert set(json.loads(out.read_text())["four_wall"]) >= {"orca, perturbation 0"}
+
+
 def test_tables_put_orca_beside_the_papers_rows(tmp_path, capsys):
     out = tmp_path / "tables.json"
     assert tables.main(["--orca", "--scenario", "four_wall", "--trials", "10", "--json", str(out)]) == 0
