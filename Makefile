@@ -24,7 +24,7 @@ PODMAN_PACKAGES := podman runc debootstrap
 PODMAN_COMPOSE := podman-compose==1.6.0
 IMAGE_TEST_TIMEOUT_S := 2400
 
-.PHONY: install test test-images lint proto proto-baseline bench train clean
+.PHONY: install test test-images test-rllib lint proto proto-baseline bench train clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -96,6 +96,13 @@ test-images: install
 	fi
 	$(PY) -m pip install -q $(PODMAN_COMPOSE)
 	$(PY) -m pytest -q --timeout $(IMAGE_TEST_TIMEOUT_S) tests/images
+
+# RLlib on a two-node Ray cluster on this machine (tests/rllib/; docs/rllib.md): the tests build
+# .venv-rllib from tests/rllib/requirements.txt (ray[rllib] pins its own gymnasium) and skip,
+# saying why, when it cannot be built (with CI=true that is an error). Not part of `make test`.
+RLLIB_TEST_TIMEOUT_S := 2400
+test-rllib: install
+	$(PY) -m pytest -q --timeout $(RLLIB_TEST_TIMEOUT_S) tests/rllib
 
 # Ctrl-C stops the run after the update in progress, with a checkpoint, and exits 0 (a second one
 # aborts at once); `make train RUN=DIR RESUME=1` continues it with its own config. On a terminal

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from opt_in import ignored_unless_named
 from podman_cli import REPO, Built, Images, Podman, base_image, build, unavailable
 
 HERE = Path(__file__).resolve().parent
@@ -29,14 +30,7 @@ BUILT: list[tuple[str, Built]] = []
 
 def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool | None:
     """Leave this folder's tests out unless the command line names it (or a file in it)."""
-    if collection_path.resolve() == HERE / "conftest.py" or collection_path.suffix != ".py":
-        return None
-    start = config.invocation_params.dir
-    for arg in config.args:
-        path = (start / arg.split("::")[0]).resolve()
-        if path == HERE or HERE in path.parents:
-            return None
-    return True
+    return ignored_unless_named(collection_path, config, HERE)
 
 
 @pytest.fixture(scope="session")

@@ -1,9 +1,8 @@
 """Fixtures for the ML-Agents tests: the real mlagents_envs in a venv of its own, and the env command.
 
 - ``mlagents_python``: the interpreter of ``.venv-mlagents/`` (git-ignored), built once
-  from ``requirements.txt`` (every package pinned; installed by this venv's pip, so it has
-  no pip of its own) and reused while its stamp matches that file and this Python; a file
-  lock keeps concurrent test runs from building it twice. mlagents-envs 0.28.0 needs
+  from ``requirements.txt`` (every package pinned) by `side_venv.build_venv`, reused while
+  its stamp matches that file and this Python. mlagents-envs 0.28.0 needs
   protobuf 3.20.3, which our own stubs cannot import, so the two never share a process.
 - ``run_driver(mode, **args)``: ``mlagents_driver.py MODE`` in that venv; its last JSON line.
 - ``env_command``: the installed ``swarmnav-mlagents-env`` (a wrapper script when the
@@ -12,10 +11,7 @@
 
 from __future__ import annotations
 
-import fcntl
-import hashlib
 import json
-import shutil
 import subprocess
 import sys
 from collections.abc import Callable
@@ -23,50 +19,20 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from side_venv import build_venv
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
 VENV = ROOT / ".venv-mlagents"
-LOCK = ROOT / ".venv-mlagents.lock"
 REQUIREMENTS = HERE / "requirements.txt"
 DRIVER = HERE / "mlagents_driver.py"
 VENV_BUILD_TIMEOUT_S = 240.0
 DRIVER_TIMEOUT_S = 180.0
 
 
-def _wanted_stamp() -> str:
-    digest = hashlib.sha256(REQUIREMENTS.read_bytes())
-    digest.update(sys.version.encode())
-    return digest.hexdigest()
-
-
-def _build_venv() -> Path:
-    python = VENV / "bin" / "python"
-    stamp = VENV / ".requirements-stamp"
-    wanted = _wanted_stamp()
-    with LOCK.open("w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if stamp.exists() and stamp.read_text() == wanted and python.exists():
-            return python
-        shutil.rmtree(VENV, ignore_errors=True)
-        # No pip of its own (installing one into it costs more CPU than the packages): ours installs.
-        pip = [sys.executable, "-m", "pip", "--python", str(python), "--disable-pip-version-check"]
-        steps = (
-            [sys.executable, "-m", "venv", "--without-pip", str(VENV)],
-            [*pip, "install", "--quiet", "--only-binary=:all:", "-r", str(REQUIREMENTS)],
-        )
-        for argv in steps:
-            result = subprocess.run(argv, capture_output=True, text=True, timeout=VENV_BUILD_TIMEOUT_S)
-            if result.returncode != 0:
-                shutil.rmtree(VENV, ignore_errors=True)
-                raise RuntimeError(f"{' '.join(argv)} failed:\n{result.stdout}\n{result.stderr}")
-        stamp.write_text(wanted)
-    return python
-
-
 @pytest.fixture(scope="session")
 def mlagents_python() -> Path:
-    return _build_venv()
+    return build_venv(VENV, REQUIREMENTS, timeout_s=VENV_BUILD_TIMEOUT_S)
 
 
 @pytest.fixture(scope="session")
