@@ -119,6 +119,8 @@ TRAIN_BENCH = (
     "here, and no flag makes it smaller but --config, which would time another model"
 )
 
+RLLIB = "needs ray[rllib], in a venv of its own (gymnasium 1.2.2); tests/rllib trains PPO the same way"
+
 CATALOGUE: dict[tuple[str, str], Check] = {
     ("README.md", "make train"): NotRun(
         "`make test` is the whole suite, this test in it; `make train` is the `swarmnav-train` "
@@ -163,6 +165,12 @@ CATALOGUE: dict[tuple[str, str], Check] = {
         "swarmnav-mlagents-env through the same UnityEnvironment calls"
     ),
     ("docs/protocol.md", ".venv/bin/swarmnav-server --host 127.0.0.1 --port 50051"): Shell(),
+    ("docs/rllib.md", "python3.11 -m venv .venv-ray"): NotRun(
+        "installs ray[rllib] from PyPI (minutes, the network); tests/rllib/conftest.py builds the "
+        "same venv from the same requirements file"
+    ),
+    ("docs/rllib.md", ".venv-ray/bin/python examples/rllib_ppo.py"): NotRun(RLLIB),
+    ("docs/rllib.md", "from swarmnav.rllib import ppo_config"): NotRun(RLLIB),
     ("docs/results.md", ".venv/bin/swarmnav-eval --checkpoint checkpoints/basic-hybri"): Shell(),
     ("docs/results.md", "swarmnav-tables --checkpoint hybrid=checkpoints/basic-hybrid"): Shell(),
     ("docs/training.md", ".venv/bin/swarmnav-train --config configs/basic.yaml"): Shell(
