@@ -41,6 +41,7 @@ def env_mode(args: dict[str, Any]) -> dict[str, Any]:
     obs, _ = env.reset(seed=3)
     out["reset_agents"] = sorted(obs)
     out["reset_shapes"] = sorted({(k, v.shape, str(v.dtype)) for o in obs.values() for k, v in o.items()})
+    out["reset_shapes"] = [[key, list(shape), dtype] for key, shape, dtype in out["reset_shapes"]]
     done: set[str] = set()
     events: list[dict[str, Any]] = []
     steps = 0

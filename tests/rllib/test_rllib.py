@@ -4,6 +4,7 @@ on a real two-node Ray cluster with a server SIGKILLed while it samples (``make 
 from __future__ import annotations
 
 import socket
+from collections import Counter
 from collections.abc import Callable
 
 import pytest
@@ -35,7 +36,7 @@ def test_env_fails_over_to_the_next_server_and_names_each_trials_agent(
     agents = [f"a{slot}t0" for slot in range(6)]  # 2 worlds x 3 agents
     assert env_run["possible_agents"] == agents
     assert env_run["reset_agents"] == sorted(agents)
-    assert [list(shape) for shape in env_run["reset_shapes"]][0][0] == "action_mask"
+    assert env_run["reset_shapes"] == [["action_mask", [6], "float32"], ["observations", [96], "float32"]]
     assert "Discrete(6)" in env_run["action_space"]
 
 
@@ -55,7 +56,7 @@ def test_a_trial_end_is_terminated_or_truncated_and_its_successor_appears(env_ru
     for event in events:  # each slot's trials count up from t0, one at a time
         assert event["trial"] == trials.get(event["slot"], 0), event
         trials[event["slot"]] = event["trial"] + 1
-    assert env_run["outcomes"] == dict(__import__("collections").Counter(e["outcome"] for e in events))
+    assert env_run["outcomes"] == dict(Counter(event["outcome"] for event in events))
 
 
 def test_the_episode_ends_after_episode_steps_with_every_agent_truncated(env_run: dict) -> None:

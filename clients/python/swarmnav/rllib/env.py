@@ -113,6 +113,9 @@ class SwarmnavMultiAgentEnv(MultiAgentEnv):
 
     def __init__(self, config: Mapping[str, Any] | None = None) -> None:
         super().__init__()
+        # RLlib's EnvContext: a dict with the env runner's and the sub-env's index as attributes.
+        self.worker_index = int(getattr(config, "worker_index", 0))
+        self.vector_index = int(getattr(config, "vector_index", 0))
         config = dict(config or {})
         unknown = sorted(set(config) - set(_RESET_KEYS) - set(_CLIENT_KEYS) - set(_OWN_KEYS))
         if unknown:
@@ -122,8 +125,6 @@ class SwarmnavMultiAgentEnv(MultiAgentEnv):
         if isinstance(self.episode_steps, bool) or not isinstance(self.episode_steps, int) \
                 or self.episode_steps < 1:  # fmt: skip
             raise ValueError(f"episode_steps: must be an integer >= 1, got {self.episode_steps!r}")
-        self.worker_index = int(getattr(config, "worker_index", 0))
-        self.vector_index = int(getattr(config, "vector_index", 0))
         seed = config.get("seed", 0)
         self._rng = np.random.default_rng([int(seed), self.worker_index, self.vector_index])
         self._reset_args = {key: config[key] for key in _RESET_KEYS if key in config}

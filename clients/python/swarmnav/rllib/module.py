@@ -47,11 +47,14 @@ def _init(layer: nn.Linear, gain: float) -> nn.Linear:
     return layer
 
 
-def model_settings(model_config: Any) -> dict[str, Any]:
-    """`MODEL_DEFAULTS` overridden by ``model_config``; ValueError naming a bad key or value."""
+def model_settings(model_config: Any, *, strict: bool = True) -> dict[str, Any]:
+    """`MODEL_DEFAULTS` overridden by ``model_config``; ValueError naming a bad key or value
+    (with ``strict=False`` other keys are left out: RLlib adds its own, e.g. vf_share_layers)."""
     given = dict(model_config or {})
     unknown = sorted(set(given) - set(MODEL_DEFAULTS))
-    if unknown:
+    if not strict:
+        given = {key: value for key, value in given.items() if key in MODEL_DEFAULTS}
+    elif unknown:
         raise ValueError(f"model_config: unknown keys {unknown}; known: {sorted(MODEL_DEFAULTS)}")
     settings = {**MODEL_DEFAULTS, **given}
     for key in ("hidden_units", "layers"):
@@ -82,7 +85,7 @@ class SwarmnavPPOModule(TorchRLModule, ValueFunctionAPI):
         if not isinstance(self.action_space, gym.spaces.Discrete):
             raise ValueError(f"action_space: SwarmnavPPOModule needs Discrete actions (the discrete "
                              f"action mode), got {self.action_space}")  # fmt: skip
-        settings = model_settings(self.model_config)
+        settings = model_settings(self.model_config, strict=False)
         inputs, actions = int(space[OBS_KEY].shape[-1]), int(self.action_space.n)
         shape = (settings["hidden_units"], settings["layers"], settings["activation"])
         self.actor = _mlp(inputs, actions, *shape, head_gain=0.01)
