@@ -54,7 +54,8 @@ def main() -> None:
             result = algo.train()
             runners, losses = result["env_runners"], result["learners"][POLICY_ID]
             trials = {k: int(v) for k, v in sorted(runners.get(TRIALS_KEY, {}).items())}
-            steps = runners.get("num_agent_steps_sampled_lifetime")
+            steps = runners.get("num_agent_steps_sampled_lifetime", {})  # per agent id: one per trial
+            steps = int(sum(steps.values())) if isinstance(steps, dict) else steps
             print(f"iteration {iteration + 1}: agent-steps {steps}, "
                   f"trials {trials}, episode return {runners.get('episode_return_mean', float('nan')):.2f}, "
                   f"policy loss {losses['policy_loss']:.4f}, value loss {losses['vf_loss']:.4f}", flush=True)

@@ -8,7 +8,9 @@ leaves them out (a Ray cluster costs minutes of CPU). Fixtures:
   1.4.0, so the two never share a venv); the tests are skipped, saying why, when it cannot be
   built (under CI=true that fails instead).
 - ``run_driver(mode, **args)``: ``rllib_driver.py MODE`` in that venv, the repo's client on
-  PYTHONPATH, under ``nice``; its last JSON line.
+  PYTHONPATH; its last JSON line. Ray's workers run at the driver's priority
+  (``RAY_worker_niceness=0``): Ray renices them by 15 by default, and on a busy machine an
+  env runner at nice 15 barely starts within any bound.
 - ``server_command``: this venv's ``swarmnav-server`` (the drivers start it), after the
   simulator's kernels are compiled once.
 """
@@ -35,7 +37,6 @@ VENV = ROOT / ".venv-rllib"
 REQUIREMENTS = HERE / "requirements.txt"
 DRIVER = HERE / "rllib_driver.py"
 VENV_BUILD_TIMEOUT_S = 900.0  # ray, pyarrow and pandas wheels on a busy machine
-DRIVER_NICE = 15
 
 
 def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool | None:
@@ -64,27 +65,42 @@ def server_command() -> list[str]:
 
 @pytest.fixture(scope="session")
 def run_driver(rllib_python: Path) -> Callable[..., dict]:
-    environ = {**os.environ, "PYTHONPATH": str(ROOT / "clients" / "python"), "RAY_DISABLE_USAGE_STATS": "1",
-               "RAY_USAGE_STATS_ENABLED": "0", "PYTHONUNBUFFERED": "1"}  # fmt: skip
+    environ = {
+        **os.environ,
+        "PYTHONPATH": str(ROOT / "clients" / "python"),
+        "PYTHONUNBUFFERED": "1",
+        "RAY_DISABLE_USAGE_STATS": "1",
+        "RAY_USAGE_STATS_ENABLED": "0",
+        "RAY_worker_niceness": "0",
+    }
 
     def run(mode: str, timeout: float, **args: object) -> dict:
-        command = ["nice", "-n", str(DRIVER_NICE), str(rllib_python), str(DRIVER), mode, json.dumps(args)]
-        # A session of its own, so that a driver past its time goes with every process it started.
+        command = [str(rllib_python), str(DRIVER), mode, json.dumps(args)]
+        # A session of its own, so that a driver past its time goes with every process it
+        # started (Ray's workers have process groups of their own, not sessions).
         driver = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                   cwd=HERE, env=environ, start_new_session=True)  # fmt: skip
         try:
             stdout, stderr = driver.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
-            os.killpg(driver.pid, signal.SIGKILL)
+            kill_session(driver.pid)
             stdout, stderr = driver.communicate()
             pytest.fail(f"driver {mode} ran past {timeout:g} s:\n{stderr[-8000:]}")
         finally:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(driver.pid, signal.SIGKILL)  # whatever of Ray's outlived the driver
+            kill_session(driver.pid)  # whatever of Ray's outlived the driver
         assert driver.returncode == 0, f"driver {mode} failed ({driver.returncode}):\n{stderr[-8000:]}"
         return json.loads(stdout.strip().splitlines()[-1])
 
     return run
+
+
+def kill_session(session: int) -> None:
+    """SIGKILL every process of session ``session`` (Linux: ``/proc/PID/stat``'s 6th field)."""
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        with contextlib.suppress(OSError, ValueError, IndexError):
+            fields = stat.read_text().rpartition(")")[2].split()  # after "PID (COMMAND)"
+            if int(fields[3]) == session:
+                os.kill(int(stat.parent.name), signal.SIGKILL)
 
 
 def pytest_report_header() -> str:

@@ -2,7 +2,8 @@
 JSON_ARGS``; prints one JSON line of what it saw for the test to check.
 
 - ``env``: `SwarmnavMultiAgentEnv` alone against ``args["server"]`` (started by the test):
-  agent ids, trial ends, masks, the episode's end, a dead address failed over, bad configs.
+  agent ids, trial ends, masks, the episode's end, a dead address failed over, bad configs,
+  and an episode whose trials all end in one step.
 - ``cluster``: a `ray.cluster_utils.Cluster` of a head and a worker node, PPO with one env
   runner pinned to each (a custom resource per node), each with a swarmnav-server of its
   own; a few iterations, then one server SIGKILLed while sampling and a few more.
@@ -31,7 +32,7 @@ def first_allowed(obs: dict[str, dict[str, np.ndarray]], done: set[str]) -> dict
 
 
 def env_mode(args: dict[str, Any]) -> dict[str, Any]:
-    from swarmnav.rllib import SwarmnavMultiAgentEnv, parse_agent_name
+    from swarmnav.rllib import SwarmnavMultiAgentEnv
 
     base = {"agent_count": 3, "world_count": 2, "episode_steps": args["episode_steps"],
             "config": {"max_trial_steps": args["max_trial_steps"]}}  # fmt: skip
@@ -42,6 +43,40 @@ def env_mode(args: dict[str, Any]) -> dict[str, Any]:
     out["reset_agents"] = sorted(obs)
     out["reset_shapes"] = sorted({(k, v.shape, str(v.dtype)) for o in obs.values() for k, v in o.items()})
     out["reset_shapes"] = [[key, list(shape), dtype] for key, shape, dtype in out["reset_shapes"]]
+    out.update(run_episode(env, obs), agents_after=env.agents, outcomes=dict(env.outcomes),
+               agent_steps=env.agent_steps)  # fmt: skip
+    obs, _ = env.reset(seed=3)
+    out["agents_after_reset"] = sorted(obs)
+    errors = {}
+    for key, action in (("missing", {}), ("unknown", {**first_allowed(obs, set()), "a99t0": 0})):
+        try:
+            env.step(action)
+        except ValueError as error:
+            errors[key] = str(error)
+    env.close()
+    bad_configs = {"bad_key": {"agents": 3}, "bad_steps": {"episode_steps": 0},
+                   "bad_address": {"servers": ["nowhere"]}, "bad_startup": {"server_startup_timeout": 0},
+                   "all_dead": {"servers": [args["dead"]], "retries": 0, "timeout": 2.0}}  # fmt: skip
+    for key, config in bad_configs.items():
+        try:
+            SwarmnavMultiAgentEnv({**base, **config}).close()
+        except (ValueError, ConnectionError) as error:
+            errors[key] = f"{type(error).__name__}: {error}"
+    out["errors"] = errors
+    # Every trial of the episode times out in the same step (all start at the reset).
+    config = {"max_trial_steps": args["together_trial_steps"]}
+    together = SwarmnavMultiAgentEnv({**base, "servers": [args["server"]], "config": config})
+    obs, _ = together.reset(seed=3)
+    out["together"] = run_episode(together, obs)
+    together.close()
+    return out
+
+
+def run_episode(env: Any, obs: dict[str, dict[str, np.ndarray]]) -> dict[str, Any]:
+    """One episode from its reset observations ``obs``, the first allowed action for each
+    agent: its length, each trial end and the last step's agents."""
+    from swarmnav.rllib import parse_agent_name
+
     done: set[str] = set()
     events: list[dict[str, Any]] = []
     steps = 0
@@ -63,27 +98,8 @@ def env_mode(args: dict[str, Any]) -> dict[str, Any]:
             })  # fmt: skip
         if truncateds["__all__"]:
             break
-    out.update(steps=steps, events=events, last_truncated=sorted(n for n, t in truncateds.items() if t),
-               last_obs=sorted(obs), agents_after=env.agents, outcomes=dict(env.outcomes),
-               agent_steps=env.agent_steps)  # fmt: skip
-    obs, _ = env.reset(seed=3)
-    out["agents_after_reset"] = sorted(obs)
-    errors = {}
-    for key, action in (("missing", {}), ("unknown", {**first_allowed(obs, set()), "a99t0": 0})):
-        try:
-            env.step(action)
-        except ValueError as error:
-            errors[key] = str(error)
-    env.close()
-    for key, config in (("bad_key", {"agents": 3}), ("bad_steps", {"episode_steps": 0}),
-                        ("bad_address", {"servers": ["nowhere"]}), ("all_dead", {"servers": [args["dead"]],
-                        "retries": 0, "timeout": 2.0})):  # fmt: skip
-        try:
-            SwarmnavMultiAgentEnv({**base, **config}).close()
-        except (ValueError, ConnectionError) as error:
-            errors[key] = f"{type(error).__name__}: {error}"
-    out["errors"] = errors
-    return out
+    return {"steps": steps, "events": events, "last_obs": sorted(obs),
+            "last_truncated": sorted(n for n, t in truncateds.items() if t)}  # fmt: skip
 
 
 def runner_state(runner: Any) -> dict[str, Any]:
@@ -94,6 +110,14 @@ def runner_state(runner: Any) -> dict[str, Any]:
     return {"worker_index": runner.worker_index, "node_id": ray.get_runtime_context().get_node_id(),
             "pid": os.getpid(), "server_pid": env.server_pid, "server_address": env.client.target,
             "agent_steps": env.agent_steps, "outcomes": dict(env.outcomes)}  # fmt: skip
+
+
+def agent_steps_sampled(runners: dict[str, Any]) -> float:
+    """The agent-steps the env runners sampled in the iteration: RLlib counts them per agent
+    id (NaN for an id that did not step in it)."""
+    counts = runners.get("num_agent_steps_sampled", {})
+    values = counts.values() if isinstance(counts, dict) else [counts]
+    return sum(float(value) for value in values if math.isfinite(float(value)))
 
 
 def learner_losses(result: dict[str, Any]) -> dict[str, float]:
@@ -116,7 +140,8 @@ def cluster_mode(args: dict[str, Any]) -> dict[str, Any]:
     ray.init(address=cluster.address, log_to_driver=False)
     out: dict[str, Any] = {"nodes": {"head": cluster.head_node.node_id, "worker": worker.node_id}}
     env_config = {"server_command": args["server_command"], "agent_count": 4, "world_count": 1,
-                  "episode_steps": 100, "config": {"max_trial_steps": 40}, "timeout": 10.0}  # fmt: skip
+                  "episode_steps": 100, "config": {"max_trial_steps": 40}, "timeout": 10.0,
+                  "server_startup_timeout": args["server_startup_timeout_s"]}  # fmt: skip
     config = (
         ppo_config(env_config, frame_stack=3, model={"hidden_units": 32, "layers": 2})
         .env_runners(num_env_runners=2, num_cpus_per_env_runner=0, rollout_fragment_length=50,
@@ -134,10 +159,10 @@ def cluster_mode(args: dict[str, Any]) -> dict[str, Any]:
     def train(label: str) -> None:
         begin = time.monotonic()
         result = algo.train()
-        runners = result["env_runners"]
+        runners = result.get("env_runners", {})
         iterations.append({
             "label": label, "wall_s": time.monotonic() - begin, "losses": learner_losses(result),
-            "agent_steps_sampled": runners.get("num_agent_steps_sampled"),
+            "agent_steps_sampled": agent_steps_sampled(runners),
             "trials": runners.get(TRIALS_KEY, {}),
             "restarts": algo.env_runner_group.num_remote_worker_restarts(),
         })  # fmt: skip
@@ -150,12 +175,14 @@ def cluster_mode(args: dict[str, Any]) -> dict[str, Any]:
     killer.start()
     train("kill")
     killer.join()
-    out["killed"] = {"worker_index": victim["worker_index"], "server_pid": victim["server_pid"]}
+    out["killed"] = {key: victim[key] for key in ("worker_index", "server_pid", "node_id")}
     deadline = time.monotonic() + args["recover_within_s"]
     for i in range(args["iterations_after"]):
         train(f"after-{i}")
     while algo.env_runner_group.num_healthy_remote_workers() < 2 and time.monotonic() < deadline:
         train("recovering")
+    if algo.env_runner_group.num_healthy_remote_workers() == 2:
+        train("recovered")  # the restarted env runner samples with its new server
     out["runners_after"] = algo.env_runner_group.foreach_env_runner(runner_state, local_env_runner=False)
     out["iterations"] = iterations
     out["healthy_after"] = algo.env_runner_group.num_healthy_remote_workers()

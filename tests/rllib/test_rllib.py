@@ -9,11 +9,16 @@ from collections.abc import Callable
 
 import pytest
 
-ENV_TIMEOUT_S = 240.0
-CLUSTER_TIMEOUT_S = 1500.0  # a bound, not a figure: the cluster run takes minutes on a busy machine
+# Bounds, not figures. On a machine busy with other work the env run took 20 s and the cluster
+# run 100 s, but a swarmnav-server starved of CPU there took up to 190 s to listen (2.3 CPU-s):
+# the cluster run starts three (two, then the restarted env runner's).
+ENV_TIMEOUT_S = 120.0
+SERVER_STARTUP_TIMEOUT_S = 300.0
+CLUSTER_TIMEOUT_S = 1200.0
 ITERATIONS, ITERATIONS_AFTER = 2, 2
-RECOVER_WITHIN_S = 240.0
-EPISODE_STEPS, MAX_TRIAL_STEPS = 60, 25
+RECOVER_WITHIN_S = 360.0  # a restart includes a new server's startup
+EPISODE_STEPS, MAX_TRIAL_STEPS = 100, 60  # seed 3: trials end at different steps
+TOGETHER_TRIAL_STEPS = 25  # < the first arrival: every trial times out at once
 
 
 def dead_address() -> str:
@@ -26,7 +31,8 @@ def dead_address() -> str:
 @pytest.fixture(scope="module")
 def env_run(run_driver: Callable[..., dict], server_address: str) -> dict:
     return run_driver("env", ENV_TIMEOUT_S, server=server_address, dead=dead_address(),
-                      episode_steps=EPISODE_STEPS, max_trial_steps=MAX_TRIAL_STEPS)  # fmt: skip
+                      episode_steps=EPISODE_STEPS, max_trial_steps=MAX_TRIAL_STEPS,
+                      together_trial_steps=TOGETHER_TRIAL_STEPS)  # fmt: skip
 
 
 def test_env_fails_over_to_the_next_server_and_names_each_trials_agent(
@@ -71,6 +77,16 @@ def test_the_episode_ends_after_episode_steps_with_every_agent_truncated(env_run
     assert env_run["agents_after_reset"] == sorted(f"a{slot}t0" for slot in range(6))
 
 
+def test_the_episode_ends_where_every_trial_ends_at_once(env_run: dict) -> None:
+    together = env_run["together"]
+    assert together["steps"] == TOGETHER_TRIAL_STEPS < EPISODE_STEPS
+    assert [event["step"] for event in together["events"]] == [TOGETHER_TRIAL_STEPS] * 6
+    assert {event["outcome"] for event in together["events"]} == {"TIMEOUT"}
+    assert not any(event["successor_in_obs"] for event in together["events"])  # no a{i}t1
+    assert together["last_obs"] == sorted(f"a{slot}t0" for slot in range(6))
+    assert together["last_truncated"] == ["__all__", *together["last_obs"]]
+
+
 def test_bad_actions_and_configs_are_refused_naming_the_field(env_run: dict) -> None:
     errors = env_run["errors"]
     assert "no action for agent 'a0t0'" in errors["missing"]
@@ -79,6 +95,7 @@ def test_bad_actions_and_configs_are_refused_naming_the_field(env_run: dict) -> 
     assert errors["bad_steps"].startswith("ValueError: episode_steps")
     assert "servers[0]: 'nowhere' is not HOST:PORT" in errors["bad_address"]
     assert errors["all_dead"].startswith("ConnectionError: no swarmnav server answered")
+    assert errors["bad_startup"].startswith("ValueError: server_startup_timeout")
 
 
 @pytest.fixture(scope="module")
@@ -86,6 +103,7 @@ def cluster_run(run_driver: Callable[..., dict], server_command: list[str]) -> d
     return run_driver(
         "cluster", CLUSTER_TIMEOUT_S, server_command=server_command, iterations=ITERATIONS,
         iterations_after=ITERATIONS_AFTER, kill_after_s=1.0, recover_within_s=RECOVER_WITHIN_S,
+        server_startup_timeout_s=SERVER_STARTUP_TIMEOUT_S,
     )  # fmt: skip
 
 
@@ -109,7 +127,9 @@ def test_a_killed_server_s_env_runner_is_restarted_and_training_goes_on(cluster_
     after = {runner["worker_index"]: runner for runner in cluster_run["runners_after"]}
     assert cluster_run["healthy_after"] == 2
     assert cluster_run["iterations"][-1]["restarts"] >= 1
-    assert after[killed["worker_index"]]["server_pid"] != killed["server_pid"]  # a new server
+    restarted = after[killed["worker_index"]]
+    assert restarted["server_pid"] != killed["server_pid"]  # a new server, on the same node
+    assert restarted["node_id"] == killed["node_id"] and restarted["agent_steps"] > 0, restarted
     later = cluster_run["iterations"][ITERATIONS + 1 :]
     assert later and all(it["agent_steps_sampled"] > 0 and it["losses"] for it in later)
     assert max(it["wall_s"] for it in cluster_run["iterations"]) < RECOVER_WITHIN_S

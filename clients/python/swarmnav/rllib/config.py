@@ -46,7 +46,11 @@ def ppo_config(
     )
     return (
         PPOConfig()
-        .environment(SwarmnavMultiAgentEnv, env_config=dict(env_config))
+        # No unsquashing or clipping of actions: RLlib's piece for it looks each agent's
+        # space up by id in the env's action space, which holds only the ``t0`` ids (each
+        # later trial is a new id); discrete actions need neither.
+        .environment(SwarmnavMultiAgentEnv, env_config=dict(env_config), normalize_actions=False,
+                     clip_actions=False)  # fmt: skip
         .multi_agent(policies={POLICY_ID}, policy_mapping_fn=shared_policy)
         .rl_module(rl_module_spec=spec)
         .env_runners(env_to_module_connector=lambda env=None, spaces=None, device=None: FrameStack(

@@ -28,7 +28,8 @@ _RESET_KEYS = ("scenario", "agent_count", "world_count", "config", "observation_
                "inline_scenario", "arena_size")  # fmt: skip
 _CLIENT_KEYS = ("timeout", "retries", "streaming", "backoff", "token", "token_file", "tls_ca",
                 "tls_server_name")  # fmt: skip
-_OWN_KEYS = ("servers", "server_command", "server_args", "episode_steps", "seed")
+_OWN_KEYS = ("servers", "server_command", "server_args", "server_startup_timeout", "episode_steps", "seed")
+DEFAULT_SERVER_STARTUP_TIMEOUT_S = 180.0
 DEFAULT_EPISODE_STEPS = 1000
 
 
@@ -52,14 +53,17 @@ class _LocalServers:
         self._servers: dict[tuple[str, ...], SpawnedServer] = {}
         atexit.register(self.stop_all)
 
-    def get(self, command: Sequence[str], extra_args: Sequence[str]) -> SpawnedServer:
+    def get(
+        self, command: Sequence[str], extra_args: Sequence[str], startup_timeout_s: float
+    ) -> SpawnedServer:
         key = (*command, "\0", *extra_args)
         with self._lock:
             server = self._servers.get(key)
             if server is None or server.process.poll() is not None:
                 if server is not None:
                     server.stop()
-                server = self._servers[key] = SpawnedServer(command, extra_args=extra_args)
+                server = SpawnedServer(command, extra_args=extra_args, startup_timeout_s=startup_timeout_s)
+                self._servers[key] = server
             return server
 
     def stop_all(self) -> None:
@@ -89,7 +93,10 @@ class SwarmnavMultiAgentEnv(MultiAgentEnv):
 
     An RLlib episode is ``episode_steps`` steps of the whole session: at its last step
     every agent still in a trial is truncated (``__all__`` too) and no new trial starts;
-    ``reset()`` then re-initialises every agent with a fresh server seed.
+    ``reset()`` then re-initialises every agent with a fresh server seed. It also ends
+    (``__all__`` truncated, no new trial) at a step where every slot's trial ends at once:
+    RLlib declares a multi-agent episode done once all its agents are, and would drop the
+    new trials' agents of that step.
 
     Each observation is a dict: ``observations`` (one frame, float32 [D], as the server
     sends it; frames are stacked by `FrameStack`) and ``action_mask`` (float32 [A], 1 =
@@ -102,7 +109,8 @@ class SwarmnavMultiAgentEnv(MultiAgentEnv):
       over to the others in list order when that one does not answer. Without it the env
       starts ``swarmnav-server --host 127.0.0.1 --port 0`` on its own node, one per
       process (``server_command``: the command, default env ``SWARMNAV_SERVER_COMMAND``
-      or ``swarmnav-server``; ``server_args``: further options such as ``--token-file``).
+      or ``swarmnav-server``; ``server_args``: further options such as ``--token-file``;
+      ``server_startup_timeout``: seconds to wait for it to listen, default 180).
     - ``scenario``, ``agent_count``, ``world_count``, ``config``, ``observation_dtype``,
       ``inline_scenario``, ``arena_size``: as for :meth:`swarmnav.Client.reset`.
     - ``timeout``, ``retries``, ``streaming``, ``backoff``, ``token``, ``token_file``,
@@ -129,14 +137,19 @@ class SwarmnavMultiAgentEnv(MultiAgentEnv):
         self._rng = np.random.default_rng([int(seed), self.worker_index, self.vector_index])
         self._reset_args = {key: config[key] for key in _RESET_KEYS if key in config}
         client_args = {key: config[key] for key in _CLIENT_KEYS if key in config}
+        startup_timeout = config.get("server_startup_timeout", DEFAULT_SERVER_STARTUP_TIMEOUT_S)
+        if isinstance(startup_timeout, bool) or not isinstance(startup_timeout, (int, float)) \
+                or not startup_timeout > 0:  # fmt: skip
+            raise ValueError(f"server_startup_timeout: must be a number > 0, got {startup_timeout!r}")
         self.server: SpawnedServer | None = None
         servers = config.get("servers")
         if servers:
             addresses = pick_addresses(servers, self.worker_index, self.vector_index)
         else:
             self.server = LOCAL_SERVERS.get(
-                server_command_from(config.get("server_command")), list(config.get("server_args", ()))
-            )
+                server_command_from(config.get("server_command")), list(config.get("server_args", ())),
+                startup_timeout,
+            )  # fmt: skip
             addresses = [self.server.address]
         self.client = self._connect(addresses, client_args)
         spec = self.client.behavior_spec
@@ -200,7 +213,10 @@ class SwarmnavMultiAgentEnv(MultiAgentEnv):
         self.client.set_actions(self._action_array(action_dict))
         decision, terminal = self.client.step()
         self._steps += 1
-        over = self._steps >= self.episode_steps
+        # RLlib ends a multi-agent episode once every agent in it is done, whatever agents
+        # appear in that step: so the episode ends too when every slot's trial ends at once.
+        every_trial_ended = len(np.unique(terminal.agent_id)) == self.slots
+        over = self._steps >= self.episode_steps or every_trial_ended
         obs, masks = self._frames(decision.obs), decision.action_mask.astype(np.float32)
         observations: dict[str, dict[str, np.ndarray]] = {}
         rewards: dict[str, float] = {}
