@@ -10,9 +10,10 @@ from collections.abc import Callable
 import pytest
 
 # Bounds, not figures. On a machine busy with other work the env run took 20 s and the cluster
-# run 100 s, but a swarmnav-server starved of CPU there took up to 190 s to listen (2.3 CPU-s):
-# the cluster run starts three (two, then the restarted env runner's).
-ENV_TIMEOUT_S = 120.0
+# run 100 s, but starved of CPU there a swarmnav-server took up to 190 s to listen (2.3 CPU-s)
+# and the env run more than 120 s: the cluster run starts three servers (two, then the
+# restarted env runner's).
+ENV_TIMEOUT_S = 300.0
 SERVER_STARTUP_TIMEOUT_S = 300.0
 CLUSTER_TIMEOUT_S = 1200.0
 ITERATIONS, ITERATIONS_AFTER = 2, 2
