@@ -41,6 +41,7 @@ TABLE_FILES = (
     "tables-pure-rl-blocked-moves-masked.json",
     "tables-pure-rl-circle-temperature-0.1.json",
     "tables-orca.json",
+    "tables-orca-no-margin.json",
 )
 LAST_ROWS = ("navigate",)
 #: The seed sets' JSON files, rendered after the tables in the order of their names.
@@ -56,6 +57,7 @@ HEADLINE = {
         "tables-masked-training-temperature-0.5.json",
         "masked-training, blocked and contact moves masked, temperature 0.5",
     ),
+    "ORCA": ("tables-orca.json", "orca"),
 }
 HEADLINE_PAPER = "4 FC"
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from swarmnav import strict_json
 from swarmnav.cli_args import positive_int
+from swarmnav_server.sim.orca import OrcaConfig
 
 from ..paper import PAPER, markdown, measure, measure_with_first
 from ..policies import (
@@ -18,6 +19,7 @@ from ..policies import (
     with_moves_masked,
 )
 from ..seed_sets import STD_NOTE, aggregate, check_seed_set, set_table, target_summary
+from ..threads import inference_threads
 from .extra import needs_trainer_extra
 from .orca_flags import add_orca_arguments, orca_config
 from .protocol import add_protocol_arguments
@@ -74,6 +76,12 @@ def row_name(name: str, args: argparse.Namespace, tempered: bool) -> str:
 @needs_trainer_extra("swarmnav-tables")
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    with inference_threads(bool(args.checkpoint or args.seed_set)):
+        return measure_tables(args)
+
+
+def measure_tables(args: argparse.Namespace) -> int:
+    """`main` after parsing: the seed set, or every other row."""
     if args.seed_set or args.committed or args.committed_trials:
         try:
             return seed_set_main(args)
@@ -93,7 +101,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.navigate:
         policies["navigate"] = builtin_policy("navigate")
     if args.orca:
-        policies["orca"] = builtin_policy("orca", orca=orca_config(args))
+        orca = orca_config(args)
+        name = (
+            "orca"
+            if orca.safety_margin == OrcaConfig.safety_margin
+            else f"orca, safety margin {orca.safety_margin:g}"
+        )
+        policies[name] = builtin_policy("orca", orca=orca)
     if args.mask_blocked_moves or args.mask_contact_moves:
         policies = {
             name: with_moves_masked(policy, args.mask_blocked_moves, args.mask_contact_moves)
