@@ -31,6 +31,7 @@ from typing import IO, Any
 
 import grpc
 import pytest
+from opt_in import left_out_lines
 from server_command import server_command
 from swarmnav.v1 import simulator_pb2_grpc
 from swarmnav_server.cli.server import ViewedServer
@@ -139,6 +140,11 @@ def pytest_sessionfinish(session: pytest.Session) -> None:
 
 
 _kernels_waited = False
+
+
+def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter, config: pytest.Config) -> None:
+    for line in left_out_lines(config):  # tests/opt_in.py: folders `make test` leaves out
+        terminalreporter.write_line(line, yellow=True, bold=True)
 
 
 @pytest.hookimpl(tryfirst=True)
