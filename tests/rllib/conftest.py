@@ -17,10 +17,8 @@ leaves them out (a Ray cluster costs minutes of CPU). Fixtures:
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
-import signal
 import subprocess
 import sys
 from collections.abc import Callable
@@ -30,6 +28,7 @@ import pytest
 from opt_in import ignored_unless_named
 from server_command import server_command as venv_server_command
 from side_venv import build_venv
+from swarmnav_server.bench.rllib import kill_session
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
@@ -92,15 +91,6 @@ def run_driver(rllib_python: Path) -> Callable[..., dict]:
         return json.loads(stdout.strip().splitlines()[-1])
 
     return run
-
-
-def kill_session(session: int) -> None:
-    """SIGKILL every process of session ``session`` (Linux: ``/proc/PID/stat``'s 6th field)."""
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        with contextlib.suppress(OSError, ValueError, IndexError):
-            fields = stat.read_text().rpartition(")")[2].split()  # after "PID (COMMAND)"
-            if int(fields[3]) == session:
-                os.kill(int(stat.parent.name), signal.SIGKILL)
 
 
 def pytest_report_header() -> str:

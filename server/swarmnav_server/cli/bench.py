@@ -8,6 +8,7 @@ import sys
 from swarmnav import strict_json
 from swarmnav.cli_args import add_json_flag, positive_float, positive_int
 
+from ..bench.rllib import RllibBenchSettings
 from ..sim.policies import POLICY_NAMES
 from ..sim.scenario import Scenario, resolve_scenario
 
@@ -52,6 +53,22 @@ def parser() -> argparse.ArgumentParser:
     load.add_argument("--server-processes", type=positive_int, default=None, metavar="K",
                       help="--processes of the started server (default: one per core)")
     add_json_flag(load)
+    rllib = sub.add_parser("rllib", help="RLlib's sampling vs swarmnav-train's collection, same servers")
+    add_world_size(rllib)
+    rllib.set_defaults(agents=RllibBenchSettings.agents)
+    rllib.add_argument("--env-runners", type=agent_list, default=[1, 2], help="counts to time (default 1,2)")
+    rllib.add_argument("--seconds", type=positive_float, default=RllibBenchSettings.seconds,
+                       help="time RLlib samples per count (default %(default)s)")
+    rllib.add_argument("--fragment", type=positive_int, default=RllibBenchSettings.fragment,
+                       help="env steps per env runner per sampling round (default %(default)s)")
+    rllib.add_argument("--frame-stack", type=positive_int, default=RllibBenchSettings.frame_stack)
+    rllib.add_argument("--hidden-units", type=positive_int, default=RllibBenchSettings.hidden_units)
+    rllib.add_argument("--layers", type=positive_int, default=RllibBenchSettings.layers)
+    rllib.add_argument("--rllib-python", default=None, metavar="PYTHON",
+                       help="a Python with ray[rllib] (default: this one if it has ray, else .venv-rllib's)")
+    rllib.add_argument("--timeout-s", type=positive_float, default=RllibBenchSettings.timeout_s,
+                       help="bound on each half's subprocess, ended with its children (default %(default)s)")
+    add_json_flag(rllib)
     return p
 
 
@@ -100,6 +117,24 @@ def orca_report(rows: list[dict]) -> str:
     )
 
 
+def run_rllib(args: argparse.Namespace) -> int:
+    """``swarmnav-bench rllib``: 2 with `bench.rllib.NEEDS_RAY`'s message when no ray is found."""
+    from ..bench import rllib
+
+    settings = RllibBenchSettings(
+        env_runners=tuple(args.env_runners), scenario=args.scenario, agents=args.agents, worlds=args.worlds,
+        frame_stack=args.frame_stack, hidden_units=args.hidden_units, layers=args.layers,
+        seconds=args.seconds, fragment=args.fragment, timeout_s=args.timeout_s,
+    )  # fmt: skip
+    try:
+        result = rllib.run(settings, args.rllib_python)
+    except RuntimeError as error:
+        print(f"swarmnav-bench: {error}", file=sys.stderr)
+        return 2
+    print(strict_json.dumps(result) if args.json else rllib.report(result))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     if args.command == "orca":
@@ -136,6 +171,8 @@ def main(argv: list[str] | None = None) -> int:
         )  # fmt: skip
         result = load.run(settings, args.address)
         print(strict_json.dumps(result) if args.json else load.report(result))
+    elif args.command == "rllib":
+        return run_rllib(args)
     return 0
 
 
