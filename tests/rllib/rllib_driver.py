@@ -79,6 +79,7 @@ def run_episode(env: Any, obs: dict[str, dict[str, np.ndarray]]) -> dict[str, An
 
     done: set[str] = set()
     events: list[dict[str, Any]] = []
+    uncovered: list[int] = []  # steps whose ids are not all in env.agents
     steps = 0
     while True:
         acting = first_allowed(obs, done)
@@ -98,7 +99,9 @@ def run_episode(env: Any, obs: dict[str, dict[str, np.ndarray]]) -> dict[str, An
             })  # fmt: skip
         if truncateds["__all__"]:
             break
-    return {"steps": steps, "events": events, "last_obs": sorted(obs),
+        if set(obs) - set(env.agents):  # RLlib's env check: every id a step reports is an agent
+            uncovered.append(steps)
+    return {"steps": steps, "events": events, "uncovered": uncovered, "last_obs": sorted(obs),
             "last_truncated": sorted(n for n, t in truncateds.items() if t)}  # fmt: skip
 
 

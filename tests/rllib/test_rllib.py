@@ -64,6 +64,7 @@ def test_a_trial_end_is_terminated_or_truncated_and_its_successor_appears(env_ru
         assert event["trial"] == trials.get(event["slot"], 0), event
         trials[event["slot"]] = event["trial"] + 1
     assert env_run["outcomes"] == dict(Counter(event["outcome"] for event in events))
+    assert env_run["uncovered"] == []  # an ended trial's id is in env.agents in its last step
 
 
 def test_the_episode_ends_after_episode_steps_with_every_agent_truncated(env_run: dict) -> None:

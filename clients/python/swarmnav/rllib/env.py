@@ -96,7 +96,8 @@ class SwarmnavMultiAgentEnv(MultiAgentEnv):
     ``reset()`` then re-initialises every agent with a fresh server seed. It also ends
     (``__all__`` truncated, no new trial) at a step where every slot's trial ends at once:
     RLlib declares a multi-agent episode done once all its agents are, and would drop the
-    new trials' agents of that step.
+    new trials' agents of that step. ``agents`` after a step holds every id that step
+    reports on (an ended trial's until the next step), and is empty once the episode is over.
 
     Each observation is a dict: ``observations`` (one frame, float32 [D], as the server
     sends it; frames are stacked by `FrameStack`) and ``action_mask`` (float32 [A], 1 =
@@ -246,7 +247,9 @@ class SwarmnavMultiAgentEnv(MultiAgentEnv):
                 rewards[name] = float(decision.reward[slot])
                 terminateds[name], truncateds[name] = False, over
         self.agent_steps += self.slots
-        self.agents = [] if over else list(self._names)
+        # Every id this step reports on, the ended trials' with the successors': RLlib's env
+        # check wants each key of a step's dicts in `agents` (none once the episode is over).
+        self.agents = [] if over else list(observations)
         return observations, rewards, terminateds, truncateds, infos
 
     def close(self) -> None:
