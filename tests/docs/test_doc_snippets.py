@@ -121,6 +121,7 @@ TRAIN_BENCH = (
 )
 
 RLLIB = "needs ray[rllib], in a venv of its own (gymnasium 1.2.2); tests/rllib trains PPO the same way"
+RLLIB_BENCH = "needs .venv-rllib (ray[rllib]); tests/rllib/test_bench.py runs the command with tiny settings"
 
 CATALOGUE: dict[tuple[str, str], Check] = {
     ("README.md", "make train"): NotRun(
@@ -174,6 +175,10 @@ CATALOGUE: dict[tuple[str, str], Check] = {
     ),
     ("docs/rllib.md", ".venv-ray/bin/python examples/rllib_ppo.py"): NotRun(RLLIB),
     ("docs/rllib.md", "from swarmnav.rllib import ppo_config"): NotRun(RLLIB),
+    ("docs/rllib.md", "swarmnav-bench rllib --env-runners 1,2 --rllib-python .venv-"): NotRun(RLLIB_BENCH),
+    ("docs/benchmarks.md", "$ swarmnav-bench rllib --env-runners 1,2 --rllib-python .ven"): NotRun(
+        RLLIB_BENCH
+    ),
     ("docs/results.md", ".venv/bin/swarmnav-eval --checkpoint checkpoints/basic-hybri"): Shell(),
     ("docs/results.md", "swarmnav-tables --checkpoint hybrid=checkpoints/basic-hybrid"): Shell(),
     ("docs/training.md", ".venv/bin/swarmnav-train --config configs/basic.yaml"): Shell(

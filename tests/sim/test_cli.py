@@ -17,7 +17,7 @@ def test_bench_sim_json_holds_the_throughput(capsys):
 def test_bench_keeps_to_the_simulator_and_the_server(capsys):
     # the trainer's benchmarks are swarmnav-train-bench: a [server] install has no torch
     choices = next(a for a in bench.parser()._actions if a.dest == "command").choices
-    assert set(choices) == {"sim", "orca", "grpc", "load"}
+    assert set(choices) == {"sim", "orca", "grpc", "load", "rllib"}  # rllib: both halves subprocesses
     bench.parser().print_help()
     assert "train" not in capsys.readouterr().out
 

@@ -159,8 +159,13 @@ def measure_trainer(servers: Sequence[str], agent_steps: int, settings: RllibBen
 
 
 def run(settings: RllibBenchSettings, rllib_python: str | None = None) -> dict:
-    """Both halves on ``max(env_runners)`` fresh loopback servers; RuntimeError (`NEEDS_RAY`)
-    before any server starts when no Python with ray[rllib] is found."""
+    """Both halves on ``max(env_runners)`` fresh loopback servers; RuntimeError before any
+    server starts when no Python with ray[rllib] is found (`NEEDS_RAY`) or this one lacks
+    the trainer extra (the trainer's half)."""
+    missing = [name for name in ("swarmnav_trainer", "torch") if importlib.util.find_spec(name) is None]
+    if missing:
+        raise RuntimeError(f"swarmnav-bench rllib needs the trainer extra for swarmnav-train's half "
+                           f"({missing[0]} is not installed): pip install 'swarmnav[trainer]'")  # fmt: skip
     python = find_rllib_python(rllib_python)
     load_before = os.getloadavg()
     with ExitStack() as stack:

@@ -53,7 +53,7 @@ def parser() -> argparse.ArgumentParser:
     load.add_argument("--server-processes", type=positive_int, default=None, metavar="K",
                       help="--processes of the started server (default: one per core)")
     add_json_flag(load)
-    rllib = sub.add_parser("rllib", help="RLlib's sampling vs swarmnav-train's collection, same servers")
+    rllib = sub.add_parser("rllib", help="RLlib's sampling vs swarmnav's own collector, same servers")
     add_world_size(rllib)
     rllib.set_defaults(agents=RllibBenchSettings.agents)
     rllib.add_argument("--env-runners", type=agent_list, default=[1, 2], help="counts to time (default 1,2)")
