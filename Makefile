@@ -104,8 +104,10 @@ test-images: install
 
 # RLlib on a two-node Ray cluster on this machine (tests/rllib/; docs/rllib.md): the tests build
 # .venv-rllib from tests/rllib/requirements.txt (ray[rllib] pins its own gymnasium) and skip,
-# saying why, when it cannot be built (with CI=true that is an error). Not part of `make test`.
-RLLIB_TEST_TIMEOUT_S := 1500
+# saying why, when it cannot be built (with CI=true that is an error). Not part of `make test`
+# (its run ends with a NOT RUN line for tests/rllib); .ci/run runs it after `make test`.
+# pytest-timeout, per test and its fixtures: the first test builds the venv (up to 900 s).
+RLLIB_TEST_TIMEOUT_S := 2400
 test-rllib: install
 	$(PY) -m pytest -q --timeout $(RLLIB_TEST_TIMEOUT_S) tests/rllib
 

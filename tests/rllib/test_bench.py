@@ -9,18 +9,28 @@ import sys
 from pathlib import Path
 
 import pytest
-from swarmnav_server.bench.rllib import report
+from swarmnav_server.bench.rllib import kill_session, report
 
-# A bound, not a figure: two Ray workers, an algorithm and two torch imports on a busy machine.
-BENCH_TIMEOUT_S = 600
+# Bounds, not figures: Ray, two env runners, an algorithm and two torch imports on a busy
+# machine (at load 12 the default run took 252 s). The command bounds each of its three
+# subprocesses by a quarter of the whole; the whole is bounded here, with the servers.
+BENCH_TIMEOUT_S = 900
 BENCH = [sys.executable, "-m", "swarmnav_server.cli.bench", "rllib"]
 TINY = ["--agents", "4", "--seconds", "1", "--fragment", "20", "--hidden-units", "16", "--layers", "1"]
 
 
 def bench(*args: str) -> subprocess.CompletedProcess[str]:
     # --timeout-s: the command's own bound on each of its subprocesses (it ends Ray's with them)
-    argv = [*BENCH, *args, "--timeout-s", str(BENCH_TIMEOUT_S // 2 - 30)]
-    return subprocess.run(argv, capture_output=True, text=True, timeout=BENCH_TIMEOUT_S)
+    argv = [*BENCH, *args, "--timeout-s", str(BENCH_TIMEOUT_S // 4)]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    try:
+        stdout, stderr = proc.communicate(timeout=BENCH_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        kill_session(proc.pid)  # the command and its servers
+        stdout, stderr = proc.communicate()
+        pytest.fail(f"swarmnav-bench rllib ran past {BENCH_TIMEOUT_S} s:\n{stderr[-8000:]}")
+    return subprocess.CompletedProcess(argv, proc.returncode, stdout, stderr)
 
 
 @pytest.fixture(scope="module")
