@@ -45,6 +45,7 @@ class OrcaParams(NamedTuple):
     time_horizon_obstacles: float  # tau_obst: the same for static edges
     time_step: float  # dt
     perturbation: float  # the largest vector added to a preferred velocity (`OrcaConfig`)
+    pinned_responsibility: bool  # neighbours take all the responsibility toward a pinned agent (`OrcaConfig`)
 
 
 @dataclass(frozen=True)
@@ -74,6 +75,7 @@ class OrcaConfig:
     max_speed: float | None = None
     safety_margin: float = 0.1
     perturbation: float = 1e-4
+    pinned_responsibility: bool = True
 
     def __post_init__(self) -> None:
         for name in ("neighbour_distance", "time_horizon", "time_horizon_obstacles", "radius", "max_speed"):
@@ -86,6 +88,8 @@ class OrcaConfig:
             value = getattr(self, name)
             if not (_is_number(value) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"orca.{name}: must be a finite number >= 0, got {value!r}")
+        if not isinstance(self.pinned_responsibility, bool):
+            raise ValueError(f"orca.pinned_responsibility: must be true or false, got {self.pinned_responsibility!r}")
         if not isinstance(self.max_neighbours, int) or self.max_neighbours < 0:
             raise ValueError(f"orca.max_neighbours: must be an integer >= 0, got {self.max_neighbours!r}")
 
@@ -100,6 +104,7 @@ class OrcaConfig:
             time_horizon_obstacles=float(self.time_horizon_obstacles),
             time_step=1.0,
             perturbation=float(self.perturbation),
+            pinned_responsibility=bool(self.pinned_responsibility),
         )
 
 
@@ -223,13 +228,13 @@ def _solve(
     pref_x: float,
     pref_y: float,
     projected: np.ndarray,
-) -> tuple[float, float]:
+) -> tuple[float, float, bool]:
     """The velocity closest to (pref_x, pref_y) in ``lines[:count]`` and the disc, or the
-    3-D fallback's when there is none."""
+    3-D fallback's when there is none: (vx, vy, whether it fell back)."""
     failed, rx, ry = _program2(lines, count, radius, pref_x, pref_y, np.bool_(False))  # as in _program3
     if failed < count:
         rx, ry = _program3(lines, count, obstacle_count, failed, radius, rx, ry, projected)
-    return rx, ry
+    return rx, ry, failed < count
 
 
 def linear_program(
@@ -239,7 +244,7 @@ def linear_program(
     hard), preferred velocity ``preferred`` and speed limit ``radius``."""
     rows = np.ascontiguousarray(np.asarray(lines, dtype=np.float64).reshape(-1, 4))
     scratch = np.empty_like(rows)
-    x, y = _solve(rows, rows.shape[0], int(obstacle_count), float(radius), *map(float, preferred), scratch)
+    x, y, _ = _solve(rows, rows.shape[0], int(obstacle_count), float(radius), *map(float, preferred), scratch)
     return np.array([x, y])
 
 
@@ -467,90 +472,147 @@ def orca_velocities_of(
 
     Every agent is a neighbour, moving at its ``velocities`` row; an active agent takes half
     the responsibility toward an active neighbour (which runs ORCA too and reciprocates)
-    and all of it toward an inactive one, which keeps its velocity (compiled).
+    and all of it toward an inactive one, which keeps its velocity. With
+    ``params.pinned_responsibility`` a second pass follows: an active agent whose program
+    was infeasible (pinned: its velocity came from the 3-D fallback) counts as inactive
+    toward its neighbours, and every other active agent with such a neighbour is
+    recomputed (compiled).
     """
     n_worlds, n = positions.shape[0], positions.shape[1]
-    out = np.zeros((n_worlds * n, 2))
+    total = n_worlds * n
+    out = np.zeros((total, 2))
     k_max = params.max_neighbours
     most_segments = 0
     for w in range(n_worlds):
         most_segments = max(most_segments, static.worlds[w, 1] - static.worlds[w, 0])
     lines = np.empty((most_segments + k_max, 4))
-    projected = np.empty_like(lines)
-    segment = np.empty(4)
-    near_d = np.empty(most_segments + 1)
-    near_id = np.empty(most_segments + 1, dtype=np.int64)  # segment id, negative: reversed
-    agent_d = np.empty(k_max + 1)
-    agent_id = np.empty(k_max + 1, dtype=np.int64)
-    reach = params.time_horizon_obstacles * params.max_speed + params.radius
-    frames, shapes, start, order = bucket_agents(positions, params.neighbour_distance)
+    scratch = (
+        np.empty_like(lines), np.empty(4), np.empty(most_segments + 1),
+        np.empty(most_segments + 1, dtype=np.int64), np.empty(k_max + 1), np.empty(k_max + 1, dtype=np.int64),
+    )  # fmt: skip
+    grid = bucket_agents(positions, params.neighbour_distance)
+    cooperating = active.copy()  # reciprocates: takes its half of every avoidance
+    pinned = np.zeros(total, np.bool_)
     for w in range(n_worlds):
         for i in range(n):
             a = w * n + i
-            if not active[a]:
-                continue
-            x, y = positions[w, i, 0], positions[w, i, 1]
-            vx, vy = velocities[a, 0], velocities[a, 1]
-            # Static segments within reach, nearest first, each seen from the agent's side.
-            count = 0
-            from_cells, lo, hi = static_range(
-                static.worlds, static.origins, static.cell_start, static.cell_size, w, x, y, reach
-            )
-            for c in range(lo, hi):
-                s = static.cell_segments[c] if from_cells else c
-                row = static.segments[s]
-                x0, y0, x1, y1 = row[0], row[1], row[2], row[3]
-                side = _det(x0 - x, y0 - y, x1 - x0, y1 - y0)  # < 0: the agent is right of 0 -> 1
-                if side == 0.0:
-                    continue
-                d2 = _segment_distance2(x0, y0, x1, y1, x, y)
-                if d2 < reach * reach:
-                    _insert(near_d, near_id, count, d2, s if side < 0.0 else -s - 1)
-                    count += 1
-            # np.int64(0), not 0: numba compiles a callee again for each literal argument (Literal[int](0))
-            k = np.int64(0)
-            for m in range(count):
-                s = near_id[m]
-                if s >= 0:
-                    segment[:] = static.segments[s]
-                else:
-                    row = static.segments[-s - 1]
-                    segment[0], segment[1], segment[2], segment[3] = row[2], row[3], row[0], row[1]
-                k = _obstacle_line(lines, k, segment, x, y, vx, vy, params)
-            obstacle_count = k
-            # The nearest agents closer than the neighbour distance.
-            found = 0
-            range2 = params.neighbour_distance * params.neighbour_distance
-            size, nx, ny = frames[w, 2], shapes[w, 1], shapes[w, 2]
-            cx = cell_index(x, frames[w, 0], size, nx)
-            cy = cell_index(y, frames[w, 1], size, ny)
-            if k_max > 0:
-                for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
-                    for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
-                        cell = shapes[w, 0] + gy * nx + gx
-                        for q in range(start[cell], start[cell + 1]):
-                            b = order[q]
-                            if b == a:
-                                continue
-                            j = b - w * n
-                            ddx, ddy = positions[w, j, 0] - x, positions[w, j, 1] - y
-                            d2 = ddx * ddx + ddy * ddy
-                            if d2 < range2:
-                                _insert(agent_d, agent_id, min(found, k_max), d2, b)
-                                found = min(found + 1, k_max)
-                                if found == k_max:
-                                    range2 = agent_d[k_max - 1]
-            for m in range(found):
-                b = agent_id[m]
-                j = b - w * n
-                k = _agent_line(
-                    lines, k, positions[w, j, 0] - x, positions[w, j, 1] - y, vx - velocities[b, 0],
-                    vy - velocities[b, 1], vx, vy, params, 0.5 if active[b] else 1.0,
-                )  # fmt: skip
-            out[a, 0], out[a, 1] = _solve(
-                lines, k, obstacle_count, params.max_speed, preferred[a, 0], preferred[a, 1], projected
-            )
+            if active[a]:
+                out[a, 0], out[a, 1], pinned[a] = _agent_velocity(
+                    a, w, i, positions, velocities, preferred, static, params, cooperating, grid, lines, scratch
+                )
+    if not params.pinned_responsibility:
+        return out
+    cooperating &= ~pinned
+    for w in range(n_worlds):
+        for i in range(n):
+            a = w * n + i
+            if cooperating[a] and _has_pinned_neighbour(a, w, i, positions, params, pinned, grid, scratch):
+                out[a, 0], out[a, 1], _ = _agent_velocity(
+                    a, w, i, positions, velocities, preferred, static, params, cooperating, grid, lines, scratch
+                )
     return out
+
+
+@nb.njit(cache=True)
+def _neighbours(
+    a: int, w: int, i: int, positions: np.ndarray, params: OrcaParams, grid: tuple, agent_d: np.ndarray,
+    agent_id: np.ndarray,
+) -> int:  # fmt: skip
+    """Fill ``agent_id`` with agent ``a``'s nearest neighbours (flat ids), nearest first;
+    returns their count."""
+    frames, shapes, start, order = grid
+    n = positions.shape[1]
+    k_max = params.max_neighbours
+    x, y = positions[w, i, 0], positions[w, i, 1]
+    found = 0
+    range2 = params.neighbour_distance * params.neighbour_distance
+    size, nx, ny = frames[w, 2], shapes[w, 1], shapes[w, 2]
+    cx = cell_index(x, frames[w, 0], size, nx)
+    cy = cell_index(y, frames[w, 1], size, ny)
+    if k_max > 0:
+        for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+            for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
+                cell = shapes[w, 0] + gy * nx + gx
+                for q in range(start[cell], start[cell + 1]):
+                    b = order[q]
+                    if b == a:
+                        continue
+                    j = b - w * n
+                    ddx, ddy = positions[w, j, 0] - x, positions[w, j, 1] - y
+                    d2 = ddx * ddx + ddy * ddy
+                    if d2 < range2:
+                        _insert(agent_d, agent_id, min(found, k_max), d2, b)
+                        found = min(found + 1, k_max)
+                        if found == k_max:
+                            range2 = agent_d[k_max - 1]
+    return found
+
+
+@nb.njit(cache=True)
+def _has_pinned_neighbour(
+    a: int, w: int, i: int, positions: np.ndarray, params: OrcaParams, pinned: np.ndarray, grid: tuple,
+    scratch: tuple,
+) -> bool:  # fmt: skip
+    """Whether one of agent ``a``'s neighbours is ``pinned``."""
+    agent_d, agent_id = scratch[4], scratch[5]
+    found = _neighbours(a, w, i, positions, params, grid, agent_d, agent_id)
+    for m in range(found):
+        if pinned[agent_id[m]]:
+            return True
+    return False
+
+
+@nb.njit(cache=True)
+def _agent_velocity(
+    a: int, w: int, i: int, positions: np.ndarray, velocities: np.ndarray, preferred: np.ndarray,
+    static: StaticArrays, params: OrcaParams, cooperating: np.ndarray, grid: tuple, lines: np.ndarray,
+    scratch: tuple,
+) -> tuple[float, float, bool]:  # fmt: skip
+    """Agent ``a``'s (agent i of world w) ORCA velocity, taking half the responsibility
+    toward a ``cooperating`` neighbour and all of it toward another: (vx, vy, whether its
+    2-D program was infeasible)."""
+    projected, segment, near_d, near_id, agent_d, agent_id = scratch
+    reach = params.time_horizon_obstacles * params.max_speed + params.radius
+    x, y = positions[w, i, 0], positions[w, i, 1]
+    vx, vy = velocities[a, 0], velocities[a, 1]
+    # Static segments within reach, nearest first, each seen from the agent's side.
+    count = 0
+    from_cells, lo, hi = static_range(
+        static.worlds, static.origins, static.cell_start, static.cell_size, w, x, y, reach
+    )
+    for c in range(lo, hi):
+        s = static.cell_segments[c] if from_cells else c
+        row = static.segments[s]
+        x0, y0, x1, y1 = row[0], row[1], row[2], row[3]
+        side = _det(x0 - x, y0 - y, x1 - x0, y1 - y0)  # < 0: the agent is right of 0 -> 1
+        if side == 0.0:
+            continue
+        d2 = _segment_distance2(x0, y0, x1, y1, x, y)
+        if d2 < reach * reach:
+            _insert(near_d, near_id, count, d2, s if side < 0.0 else -s - 1)
+            count += 1
+    # np.int64(0), not 0: numba compiles a callee again for each literal argument (Literal[int](0))
+    k = np.int64(0)
+    for m in range(count):
+        s = near_id[m]
+        if s >= 0:
+            segment[:] = static.segments[s]
+        else:
+            row = static.segments[-s - 1]
+            segment[0], segment[1], segment[2], segment[3] = row[2], row[3], row[0], row[1]
+        k = _obstacle_line(lines, k, segment, x, y, vx, vy, params)
+    obstacle_count = k
+    # The nearest agents closer than the neighbour distance.
+    found = _neighbours(a, w, i, positions, params, grid, agent_d, agent_id)
+    n = positions.shape[1]
+    for m in range(found):
+        b = agent_id[m]
+        j = b - w * n
+        k = _agent_line(
+            lines, k, positions[w, j, 0] - x, positions[w, j, 1] - y, vx - velocities[b, 0],
+            vy - velocities[b, 1], vx, vy, params, 0.5 if cooperating[b] else 1.0,
+        )  # fmt: skip
+    return _solve(lines, k, obstacle_count, params.max_speed, preferred[a, 0], preferred[a, 1], projected)
 
 
 @nb.njit(cache=True, inline="always")

@@ -184,9 +184,10 @@ def obstacle_line(
 
 
 def agent_line(
-    rel: np.ndarray, rel_velocity: np.ndarray, velocity: np.ndarray, params: OrcaParams
+    rel: np.ndarray, rel_velocity: np.ndarray, velocity: np.ndarray, params: OrcaParams, share: float = 0.5
 ) -> Line | None:
-    """The ORCA line for a neighbour at ``rel`` moving so that own - theirs = ``rel_velocity``."""
+    """The ORCA line for a neighbour at ``rel`` moving so that own - theirs = ``rel_velocity``,
+    taking ``share`` of the change."""
     combined = 2.0 * params.radius
     dist = float(rel @ rel)
     if dist > combined * combined:
@@ -212,7 +213,7 @@ def agent_line(
             return None
         unit = w / length
         d, u = np.array([unit[1], -unit[0]]), (combined * inv - length) * unit
-    return velocity + 0.5 * u, d
+    return velocity + share * u, d
 
 
 def _segment_distance2(segments: np.ndarray, point: np.ndarray) -> np.ndarray:
@@ -225,45 +226,71 @@ def _segment_distance2(segments: np.ndarray, point: np.ndarray) -> np.ndarray:
 
 def orca_velocities(
     positions: np.ndarray, velocities: np.ndarray, preferred: np.ndarray, static: StaticArrays,
-    params: OrcaParams,
+    params: OrcaParams, active: np.ndarray | None = None,
 ) -> np.ndarray:  # fmt: skip
-    """As `orca.orca_velocities`."""
+    """As `orca.orca_velocities`, or `orca.orca_velocities_of` given ``active``."""
     n_worlds, n = positions.shape[:2]
-    out = np.empty((n_worlds * n, 2))
-    reach = params.time_horizon_obstacles * params.max_speed + params.radius
-    for w in range(n_worlds):
-        segments = static.segments[static.worlds[w, 0] : static.worlds[w, 1]]
-        gaps = positions[w][:, None, :] - positions[w][None, :, :]
-        pair_d2 = np.einsum("ijk,ijk->ij", gaps, gaps)
-        for i in range(n):
-            a = w * n + i
-            position, velocity = positions[w, i], velocities[a]
-            lines: list[Line] = []
-            if len(segments):
-                side = (segments[:, 0] - position[0]) * (segments[:, 3] - segments[:, 1]) - (
-                    segments[:, 1] - position[1]
-                ) * (segments[:, 2] - segments[:, 0])
-                d2 = _segment_distance2(segments, position)
-                near = np.flatnonzero((side != 0) & (d2 < reach * reach))
-                for s in near[np.argsort(d2[near], kind="stable")]:
-                    p1, p2 = segments[s, :2], segments[s, 2:]
-                    if side[s] > 0:
-                        p1, p2 = p2, p1
-                    line = obstacle_line(lines, p1, p2, position, velocity, params)
-                    if line is not None:
-                        lines.append(line)
-            obstacle_count = len(lines)
-            d2 = pair_d2[i].copy()
-            d2[i] = np.inf
-            near = np.flatnonzero(d2 < params.neighbour_distance**2)
-            near = near[np.argsort(d2[near], kind="stable")][: params.max_neighbours]
-            for j in near:
-                b = w * n + j
-                line = agent_line(positions[w, j] - position, velocity - velocities[b], velocity, params)
-                if line is not None:
-                    lines.append(line)
-            out[a] = _solve(lines, obstacle_count, params.max_speed, preferred[a].astype(float))
+    active = np.ones(n_worlds * n, bool) if active is None else np.asarray(active, bool)
+    out = np.zeros((n_worlds * n, 2))
+    pinned = np.zeros(n_worlds * n, bool)
+    for a in np.flatnonzero(active):
+        out[a], pinned[a] = _velocity(a, positions, velocities, preferred, static, params, active)
+    if not params.pinned_responsibility:
+        return out
+    cooperating = active & ~pinned
+    for a in np.flatnonzero(cooperating):
+        if pinned[_neighbours(a, positions, params)].any():
+            out[a], _ = _velocity(a, positions, velocities, preferred, static, params, cooperating)
     return out
+
+
+def _neighbours(a: int, positions: np.ndarray, params: OrcaParams) -> np.ndarray:
+    """Agent ``a``'s (flat id) neighbours' flat ids, nearest first."""
+    n = positions.shape[1]
+    w, i = divmod(int(a), n)
+    gaps = positions[w] - positions[w, i]
+    d2 = np.einsum("ij,ij->i", gaps, gaps)
+    d2[i] = np.inf
+    near = np.flatnonzero(d2 < params.neighbour_distance**2)
+    return w * n + near[np.argsort(d2[near], kind="stable")][: params.max_neighbours]
+
+
+def _velocity(
+    a: int, positions: np.ndarray, velocities: np.ndarray, preferred: np.ndarray, static: StaticArrays,
+    params: OrcaParams, cooperating: np.ndarray,
+) -> tuple[np.ndarray, bool]:  # fmt: skip
+    """Agent ``a``'s velocity, taking half the responsibility toward a ``cooperating``
+    neighbour and all of it toward another, and whether its 2-D program was infeasible
+    (pinned)."""
+    n = positions.shape[1]
+    w, i = divmod(int(a), n)
+    reach = params.time_horizon_obstacles * params.max_speed + params.radius
+    segments = static.segments[static.worlds[w, 0] : static.worlds[w, 1]]
+    position, velocity = positions[w, i], velocities[a]
+    lines: list[Line] = []
+    if len(segments):
+        side = (segments[:, 0] - position[0]) * (segments[:, 3] - segments[:, 1]) - (
+            segments[:, 1] - position[1]
+        ) * (segments[:, 2] - segments[:, 0])
+        d2 = _segment_distance2(segments, position)
+        near = np.flatnonzero((side != 0) & (d2 < reach * reach))
+        for s in near[np.argsort(d2[near], kind="stable")]:
+            p1, p2 = segments[s, :2], segments[s, 2:]
+            if side[s] > 0:
+                p1, p2 = p2, p1
+            line = obstacle_line(lines, p1, p2, position, velocity, params)
+            if line is not None:
+                lines.append(line)
+    obstacle_count = len(lines)
+    for b in _neighbours(a, positions, params):
+        share = 0.5 if cooperating[b] else 1.0
+        j = b - w * n
+        line = agent_line(positions[w, j] - position, velocity - velocities[b], velocity, params, share)
+        if line is not None:
+            lines.append(line)
+    pref = preferred[a].astype(float)
+    failed, _ = program2(lines, params.max_speed, pref, False)
+    return _solve(lines, obstacle_count, params.max_speed, pref), failed < len(lines)
 
 
 def _mix(z: np.ndarray) -> np.ndarray:

@@ -10,7 +10,8 @@ from swarmnav_server.sim.orca import OrcaConfig
 
 def add_orca_arguments(p: argparse.ArgumentParser) -> None:
     """--orca-neighbour-distance, --orca-max-neighbours, --orca-time-horizon,
-    --orca-time-horizon-obstacles, --orca-safety-margin, --orca-perturbation, with `OrcaConfig`'s
+    --orca-time-horizon-obstacles, --orca-safety-margin, --orca-perturbation,
+    --[no-]orca-pinned-responsibility, with `OrcaConfig`'s
     defaults (radius r, max speed v0)."""
     defaults = OrcaConfig()
     group = p.add_argument_group("ORCA (the built-in policy orca)")
@@ -29,6 +30,11 @@ def add_orca_arguments(p: argparse.ArgumentParser) -> None:
     group.add_argument("--orca-perturbation", type=non_negative_float, default=defaults.perturbation,
                        metavar="P", help="add to each preferred velocity, every step, a vector of length "
                        "up to P (a deterministic draw), which breaks symmetric deadlocks; 0: none "
+                       "(default %(default)s)")
+    group.add_argument("--orca-pinned-responsibility", action=argparse.BooleanOptionalAction,
+                       default=defaults.pinned_responsibility,
+                       help="an agent whose program is infeasible (held by walls, it cannot take its half "
+                       "of an avoidance) counts as not reciprocating: its neighbours take all of it "
                        "(default %(default)s)")  # fmt: skip
 
 
@@ -41,4 +47,5 @@ def orca_config(args: argparse.Namespace) -> OrcaConfig:
         time_horizon_obstacles=args.orca_time_horizon_obstacles,
         safety_margin=args.orca_safety_margin,
         perturbation=args.orca_perturbation,
+        pinned_responsibility=args.orca_pinned_responsibility,
     )

@@ -110,6 +110,8 @@ def measure_tables(args: argparse.Namespace) -> int:
             )
             if value != default
         ]
+        if orca.pinned_responsibility != OrcaConfig.pinned_responsibility:
+            changed.append(f"pinned responsibility {'on' if orca.pinned_responsibility else 'off'}")
         name = ", ".join(["orca", *changed])
         policies[name] = builtin_policy("orca", orca=orca)
     if args.mask_blocked_moves or args.mask_contact_moves:
