@@ -27,11 +27,15 @@ def fresh(scenario: str, agents: int, worlds: int = 1, **config) -> World:
 
 def corner_squeeze(config: OrcaConfig, kernel=orca.orca_velocities) -> tuple[float, np.ndarray]:
     """A stands in a corner of `basic`'s arena; B walks at it along the diagonal at v0,
-    C just behind B on a slightly steeper line, both keeping their velocities as preferred. (closest centre distance, end positions)."""
+    C just behind B on a slightly steeper line, both keeping their velocities as preferred:
+    (the closest centre distance, the end positions)."""
     world = fresh("basic", 3)
     params = config.params(world.config)
     corner = np.full(2, -100.0 + 1.15)  # 0.05 outside A's ORCA disc from both walls
-    diagonal, slant = np.array([math.cos(math.pi / 4), math.sin(math.pi / 4)]), np.array([math.cos(1.0), math.sin(1.0)])
+    diagonal, slant = (
+        np.array([math.cos(math.pi / 4), math.sin(math.pi / 4)]),
+        np.array([math.cos(1.0), math.sin(1.0)]),
+    )
     positions = np.array([[corner, corner + 5.0 * diagonal, corner + 5.0 * diagonal + 2.6 * slant]])
     velocities = np.array([[0.0, 0.0], -diagonal, -slant])
     preferred = velocities.copy()
@@ -72,7 +76,9 @@ def test_the_compiled_kernel_matches_its_twin_with_the_option(scenario, agents, 
     """Crowds where agents get pinned (the option changes some velocities), with a few
     agents inactive (`orca_velocities_of`, as a0_mode: orca calls it)."""
     chosen = builtin_scenarios()[scenario]
-    world = World(chosen.with_arena_size(arena) if arena else chosen, agent_count=agents, world_count=2, seed=1)
+    world = World(
+        chosen.with_arena_size(arena) if arena else chosen, agent_count=agents, world_count=2, seed=1
+    )
     world.reset()
     policy, changed = OrcaPolicy(ON), 0
     active = np.arange(2 * agents) % 7 != 3
@@ -86,7 +92,9 @@ def test_the_compiled_kernel_matches_its_twin_with_the_option(scenario, agents, 
             )  # fmt: skip
             state = (world.positions, current(world), preferred, world.static, params)
             for mask in (None, active):
-                compiled = orca.orca_velocities(*state) if mask is None else orca.orca_velocities_of(*state, mask)
+                compiled = (
+                    orca.orca_velocities(*state) if mask is None else orca.orca_velocities_of(*state, mask)
+                )
                 np.testing.assert_allclose(compiled, orca_reference.orca_velocities(*state, mask), atol=1e-9)
             off = orca.orca_velocities(*state[:-1], OFF.params(world.config))
             changed += int((np.abs(orca.orca_velocities(*state) - off).max(axis=1) > 0).sum())

@@ -59,3 +59,19 @@ def test_eval_renders_an_orca_episode(tmp_path, capsys):
     args = ["--policy", "orca", "--agents", "10", "--render", str(path), "--render-steps", "5"]
     assert eval_cli.main(args) == 0
     assert path.stat().st_size > 0
+
+
+def test_tables_name_an_orca_row_without_pinned_responsibility(tmp_path, capsys):
+    out = tmp_path / "tables.json"
+    flags = ["--orca", "--no-orca-pinned-responsibility", "--scenario", "four_wall", "--trials", "5"]
+    assert tables.main([*flags, "--json", str(out)]) == 0
+    assert set(json.loads(out.read_text())["four_wall"]) >= {"orca, pinned responsibility off"}
+
+
+def test_eval_takes_the_pinned_responsibility_flag_both_ways(capsys):
+    on = orca_row(capsys, "--scenario", "random_obstacle", "--agents", "80", "--trials", "150")
+    off = orca_row(capsys, "--scenario", "random_obstacle", "--agents", "80", "--trials", "150",
+                   "--no-orca-pinned-responsibility")  # fmt: skip
+    assert on == orca_row(capsys, "--scenario", "random_obstacle", "--agents", "80", "--trials", "150",
+                          "--orca-pinned-responsibility")  # fmt: skip
+    assert on != off

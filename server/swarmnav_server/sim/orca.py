@@ -89,7 +89,9 @@ class OrcaConfig:
             if not (_is_number(value) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"orca.{name}: must be a finite number >= 0, got {value!r}")
         if not isinstance(self.pinned_responsibility, bool):
-            raise ValueError(f"orca.pinned_responsibility: must be true or false, got {self.pinned_responsibility!r}")
+            raise ValueError(
+                f"orca.pinned_responsibility: must be true or false, got {self.pinned_responsibility!r}"
+            )
         if not isinstance(self.max_neighbours, int) or self.max_neighbours < 0:
             raise ValueError(f"orca.max_neighbours: must be an integer >= 0, got {self.max_neighbours!r}")
 
@@ -493,23 +495,30 @@ def orca_velocities_of(
     grid = bucket_agents(positions, params.neighbour_distance)
     cooperating = active.copy()  # reciprocates: takes its half of every avoidance
     pinned = np.zeros(total, np.bool_)
+    # Each agent's neighbours in pass 1 (the second pass only reads them with the option on).
+    neighbours = np.empty((total if params.pinned_responsibility else 1, k_max), np.int64)
+    found = np.zeros(total, np.int64)
     for w in range(n_worlds):
         for i in range(n):
             a = w * n + i
             if active[a]:
-                out[a, 0], out[a, 1], pinned[a] = _agent_velocity(
-                    a, w, i, positions, velocities, preferred, static, params, cooperating, grid, lines, scratch
-                )
-    if not params.pinned_responsibility:
+                out[a, 0], out[a, 1], pinned[a], found[a] = _agent_velocity(
+                    a, w, i, positions, velocities, preferred, static, params, cooperating, grid, lines,
+                    scratch,
+                )  # fmt: skip
+                if params.pinned_responsibility:
+                    neighbours[a, : found[a]] = scratch[5][: found[a]]
+    if not params.pinned_responsibility or not pinned.any():
         return out
     cooperating &= ~pinned
     for w in range(n_worlds):
         for i in range(n):
             a = w * n + i
-            if cooperating[a] and _has_pinned_neighbour(a, w, i, positions, params, pinned, grid, scratch):
-                out[a, 0], out[a, 1], _ = _agent_velocity(
-                    a, w, i, positions, velocities, preferred, static, params, cooperating, grid, lines, scratch
-                )
+            if cooperating[a] and _any_of(pinned, neighbours[a], found[a]):
+                out[a, 0], out[a, 1], _, _ = _agent_velocity(
+                    a, w, i, positions, velocities, preferred, static, params, cooperating, grid, lines,
+                    scratch,
+                )  # fmt: skip
     return out
 
 
@@ -548,16 +557,11 @@ def _neighbours(
     return found
 
 
-@nb.njit(cache=True)
-def _has_pinned_neighbour(
-    a: int, w: int, i: int, positions: np.ndarray, params: OrcaParams, pinned: np.ndarray, grid: tuple,
-    scratch: tuple,
-) -> bool:  # fmt: skip
-    """Whether one of agent ``a``'s neighbours is ``pinned``."""
-    agent_d, agent_id = scratch[4], scratch[5]
-    found = _neighbours(a, w, i, positions, params, grid, agent_d, agent_id)
-    for m in range(found):
-        if pinned[agent_id[m]]:
+@nb.njit(cache=True, inline="always")
+def _any_of(flags: np.ndarray, ids: np.ndarray, count: int) -> bool:
+    """Whether ``flags`` is set for one of the first ``count`` ``ids``."""
+    for m in range(count):
+        if flags[ids[m]]:
             return True
     return False
 
@@ -567,10 +571,10 @@ def _agent_velocity(
     a: int, w: int, i: int, positions: np.ndarray, velocities: np.ndarray, preferred: np.ndarray,
     static: StaticArrays, params: OrcaParams, cooperating: np.ndarray, grid: tuple, lines: np.ndarray,
     scratch: tuple,
-) -> tuple[float, float, bool]:  # fmt: skip
+) -> tuple[float, float, bool, int]:  # fmt: skip
     """Agent ``a``'s (agent i of world w) ORCA velocity, taking half the responsibility
     toward a ``cooperating`` neighbour and all of it toward another: (vx, vy, whether its
-    2-D program was infeasible)."""
+    2-D program was infeasible, its neighbour count; their ids are left in ``scratch[5]``)."""
     projected, segment, near_d, near_id, agent_d, agent_id = scratch
     reach = params.time_horizon_obstacles * params.max_speed + params.radius
     x, y = positions[w, i, 0], positions[w, i, 1]
@@ -612,7 +616,10 @@ def _agent_velocity(
             lines, k, positions[w, j, 0] - x, positions[w, j, 1] - y, vx - velocities[b, 0],
             vy - velocities[b, 1], vx, vy, params, 0.5 if cooperating[b] else 1.0,
         )  # fmt: skip
-    return _solve(lines, k, obstacle_count, params.max_speed, preferred[a, 0], preferred[a, 1], projected)
+    vx, vy, fell_back = _solve(
+        lines, k, obstacle_count, params.max_speed, preferred[a, 0], preferred[a, 1], projected
+    )
+    return vx, vy, fell_back, found
 
 
 @nb.njit(cache=True, inline="always")
