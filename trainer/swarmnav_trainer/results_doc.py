@@ -40,6 +40,7 @@ TABLE_FILES = (
     "tables-pure-rl.json",
     "tables-pure-rl-blocked-moves-masked.json",
     "tables-pure-rl-circle-temperature-0.1.json",
+    "tables-velocity.json",
     "tables-orca.json",
     "tables-orca-no-margin.json",
 )
