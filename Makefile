@@ -24,12 +24,15 @@ PODMAN_PACKAGES := podman runc debootstrap
 PODMAN_COMPOSE := podman-compose==1.6.0
 IMAGE_TEST_TIMEOUT_S := 2400
 
-.PHONY: install test test-images lint proto proto-baseline bench train clean
+.PHONY: install install-parts test test-images lint proto proto-baseline bench train clean
 
+# --no-compile: no byte-code for the thousands of installed modules (torch's alone took pip more
+# CPU than the install itself); the ones a process imports are compiled then, once (`test` keeps
+# byte-code caches on).
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -c constraints.txt -e '.[$(EXTRAS)]'
+	$(PY) -m pip install -q --no-compile -c constraints.txt -e '.[$(EXTRAS)]'
 	touch $(STAMP)
 
 $(NODE_STAMP): package.json package-lock.json
@@ -54,7 +57,12 @@ $(CHROMIUM):
 	  echo "*** Until then tests/viewer/test_browser.py is SKIPPED."; \
 	fi
 
-install: $(STAMP) $(NODE_STAMP) $(NODE_CLIENT_STAMP)
+# The three installs at once (pip, and both npm ci, are independent), each one's output in one piece.
+install:
+	@$(MAKE) --no-print-directory -j3 --output-sync=target install-parts
+
+install-parts: $(STAMP) $(NODE_STAMP) $(NODE_CLIENT_STAMP)
+	@:
 
 # The swarmnav.v1 protos `buf breaking` compares against, as a buf image committed beside them
 # (so a shallow clone can check it): every later change to the contract must be additive. Made
