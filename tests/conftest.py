@@ -80,18 +80,53 @@ LONG_TESTS_FIRST = (
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Under xdist, move `LONG_TESTS_FIRST` to the front (a stable sort: the rest keep their order)."""
+    """Under xdist, the tests of `NO_KERNEL_WAIT` first (they run while the kernels compile),
+    then `LONG_TESTS_FIRST`, then the rest (a stable sort: each part keeps its order)."""
     if not hasattr(config, "workerinput"):
         return  # no workers: the order changes nothing
     rank = {name: place for place, name in enumerate(LONG_TESTS_FIRST)}
-    items.sort(key=lambda item: rank.get(item.nodeid.split("[", 1)[0], len(rank)))
+    items.sort(
+        key=lambda item: (
+            not item.nodeid.startswith(NO_KERNEL_WAIT),
+            rank.get(item.nodeid.split("[", 1)[0], len(rank)),
+        )
+    )
 
 
 #: Where the controller's warm-up writes its compile time once the kernels are in numba's cache.
 KERNELS_READY = "SWARMNAV_TEST_KERNELS_READY"
-#: Tests that use no compiled kernel of this checkout (they install their own copy): they
-#: start at once, beside the warm-up.
-NO_KERNEL_WAIT = ("tests/deploy/test_images.py",)
+#: Test files that call no compiled kernel of this checkout, neither in the test process nor in
+#: a process they start: they run first and at once, on every worker, while the warm-up compiles
+#: (else one of the two cores idles through the compile). Checked by running them with every
+#: kernel's compiled code dropped before each test: none compiled or loaded one. A test that
+#: calls a kernel anyway still passes, only compiling it beside the warm-up.
+NO_KERNEL_WAIT = tuple(
+    f"tests/{name}.py"
+    for name in (
+        "deploy/test_images",
+        "deploy/test_k8s",
+        "test_contract",
+        "docs/test_links",
+        "client/test_strict_json",
+        "client/test_validation",
+        "service/test_service_encoding",
+        "service/test_service_spec",
+        "viewer/test_protocol",
+        "sim/test_scenario",
+        "sim/test_resolve_scenario",
+        "sim/test_metrics",
+        "trainer/test_config_fuzz",
+        "trainer/test_resolved_configs",
+        "trainer/test_results_doc",
+        "trainer/test_advantages",
+        "trainer/test_bench_model",
+        "trainer/test_model",
+        "trainer/test_ppo",
+        "trainer/test_reporting",
+        "trainer/test_stacking",
+        "trainer/test_threads",
+    )
+)
 _WARM_UP = pytest.StashKey[subprocess.Popen]()
 _WARM_UP_CODE = """import sys
 from pathlib import Path
