@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from swarmnav_trainer.stacking import ObservationStack
 
@@ -28,6 +28,7 @@ def test_peek_shows_the_next_stack_without_changing_it():
     assert np.array_equal(stack.current(), before)
 
 
+@settings(deadline=None)  # no timing assertion: it runs first, beside the kernels' compile
 @given(st.integers(1, 4), st.lists(st.floats(-1, 1, width=32), min_size=1, max_size=10))
 def test_depth_one_is_the_plain_observation(depth, values):
     stack = ObservationStack(rows=1, observation_size=1, depth=depth)
