@@ -176,20 +176,21 @@ def pytest_sessionfinish(session: pytest.Session) -> None:
 _kernels_waited = False
 
 
-@pytest.hookimpl(tryfirst=True)
-def pytest_runtest_setup(item: pytest.Item) -> None:
+@pytest.hookimpl(wrapper=True, tryfirst=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None) -> Iterator[object]:
     """In an xdist worker, wait once for the controller's warm-up (`pytest_sessionstart`),
     before the test's first fixture: a session or module fixture that starts a server
     warms the kernels up itself, and would otherwise compile them a second time beside
-    the warm-up."""
+    the warm-up. Outside the test's own protocol, so outside its pytest-timeout (on a
+    busy machine the compile beside the first tests can take longer than a test may)."""
     global _kernels_waited
     done = os.environ.get(KERNELS_READY)
-    if _kernels_waited or done is None or item.nodeid.startswith(NO_KERNEL_WAIT):
-        return
-    deadline = time.monotonic() + STARTUP_TIMEOUT_S * 2
-    while not Path(done).exists() and time.monotonic() < deadline:
-        time.sleep(0.2)
-    _kernels_waited = True
+    if not (_kernels_waited or done is None or item.nodeid.startswith(NO_KERNEL_WAIT)):
+        deadline = time.monotonic() + STARTUP_TIMEOUT_S * 2
+        while not Path(done).exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        _kernels_waited = True
+    return (yield)
 
 
 @pytest.fixture(scope="session")
