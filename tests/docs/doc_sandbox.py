@@ -36,14 +36,22 @@ WRITTEN = {"runs", "docs", "certs", "token", ".git"}
 DOCUMENTED_ADDRESS = re.compile(r"\b(?:127\.0\.0\.1|SIM|host-[ab]):50051\b")
 
 # Training: the documented config and flags, with rollouts and a network small enough that
-# the first update comes within seconds (the check: the run reaches its first update line).
+# the first update comes within seconds, and a run of one update (its validation a few steps
+# of one trial a map): the run ends by itself, after its update line (`MUST_PRINT`), so
+# consecutive runs can share one process (`Sandbox.shell_all`).
+TINY_STEPS = 256
 TINY_TRAINING = {
-    "--ppo.buffer_size": "256",
+    "--ppo.buffer_size": str(TINY_STEPS),
     "--ppo.batch_size": "128",
     "--ppo.epochs": "1",
     "--model.hidden_units": "16",
     "--model.layers": "1",
+    "--run.total_steps": str(TINY_STEPS),
+    "--validation.trials": "1",
+    "--validation.max_steps": "20",
 }
+# A resumed run goes on for one update more than the run it continues.
+RESUMED_TRAINING = {**TINY_TRAINING, "--run.total_steps": str(2 * TINY_STEPS)}
 
 # Options set on every documented command of a program (replaced, or added when missing).
 SET_OPTIONS: dict[str, dict[str, str]] = {
@@ -87,6 +95,8 @@ def adapt(command: str, port: int) -> str:
     the documented address 50051 (also as `SIM:` or `host-a:`) pointed at ``port``."""
     command = DOCUMENTED_ADDRESS.sub(f"127.0.0.1:{port}", command)
     set_options, shrink_options = _options(command)
+    if program(command) == "swarmnav-train" and re.search(r"\s--resume\b", command):
+        set_options = {**set_options, **RESUMED_TRAINING}
     if program(command) == "swarmnav-eval" and re.search(r"\s--render\b", command):
         # a rendered episode takes none of the test protocol's flags (the command refuses them)
         set_options = {k: v for k, v in set_options.items() if k not in ("--trials", "--max-steps")}
@@ -110,17 +120,15 @@ class LongRunning:
 
     ready: str
     exit_codes: tuple[int, ...] = (0,)
-    service: bool = True  # stays up for the page's next blocks (else stopped when ready)
 
 
 LONG_RUNNING = {
     "swarmnav-server": LongRunning(r"swarmnav-server listening on (\S+)"),
     "tensorboard": LongRunning(r"TensorBoard \S+ at (http://\S+)"),
-    # Its first update line (the progress bar's statistics). A SIGINT'd run ends cleanly
-    # after the update in progress; it exits 130 today, 0 once the trainer change to a
-    # clean exit lands: accept either until then.
-    "swarmnav-train": LongRunning(r"succ=", exit_codes=(0, 130), service=False),
 }
+#: What a documented command that runs to its end must print, by program: a training run,
+#: its update line (the progress bar's statistics).
+MUST_PRINT = {"swarmnav-train": r"succ="}
 #: A plain call of one of this checkout's console scripts: no shell syntax but quoting, so
 #: `one_process.py` can run it as bash would (`Sandbox.shell_all`).
 PLAIN_SCRIPT_CALL = re.compile(r"(?:\.venv/bin/)?swarmnav-[a-z-]+(?:\s[^|&;<>()$`\\*?#{}~!]*)?")
@@ -192,8 +200,13 @@ class Sandbox:
             text=True,
             timeout=COMMAND_TIMEOUT_S,
         )
-        output = result.stdout + result.stderr
-        assert result.returncode == 0, f"{adapted!r} exited {result.returncode}:\n{output[-4000:]}"
+        return self._ran(adapted, result.returncode, result.stdout + result.stderr)
+
+    def _ran(self, adapted: str, code: int, output: str) -> str:
+        """Check a finished command (exit 0, what `MUST_PRINT` asks); keep its output."""
+        assert code == 0, f"{adapted!r} exited {code}:\n{output[-4000:]}"
+        must = MUST_PRINT.get(program(adapted))
+        assert must is None or re.search(must, output), f"{adapted!r}: no {must!r} in\n{output[-4000:]}"
         self.outputs.append(output)
         return output
 
@@ -233,8 +246,7 @@ class Sandbox:
         )
         report = json.loads(result.stdout.strip().splitlines()[-1])
         for command, code, output in zip(adapted, report["codes"], report["outputs"], strict=False):
-            assert code == 0, f"{command!r} exited {code}:\n{output[-4000:]}"
-            self.outputs.append(output)
+            self._ran(command, code, output)
         assert len(report["codes"]) == len(adapted), report
         return report["outputs"]
 
@@ -268,9 +280,6 @@ class Sandbox:
         for url in URL.findall(started.output()):
             with urllib.request.urlopen(url, timeout=30) as response:
                 assert response.status == 200, f"{adapted!r}: {url} answered {response.status}"
-        if not kind.service:
-            self.services.remove(started)
-            self._stop(started)
         self.outputs.append(started.output())
         return started.output()
 
