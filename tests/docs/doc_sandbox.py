@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import select
 import shlex
 import signal
 import subprocess
@@ -159,6 +160,7 @@ class Sandbox:
     port: int = 0
     services: list[Started] = field(default_factory=list)
     outputs: list[str] = field(default_factory=list)
+    worker: subprocess.Popen[str] | None = None  # the page's one_process.py, once a plain call ran
 
     def __post_init__(self) -> None:
         self.port = self.default_port
@@ -211,9 +213,9 @@ class Sandbox:
         return output
 
     def shell_all(self, commands: list[str]) -> list[str]:
-        """`shell` each command in order, but two or more consecutive plain calls of our
-        console scripts (`PLAIN_SCRIPT_CALL`, not long-running) run in one Python process
-        (`one_process.py`: the imports they share, once); each command's output."""
+        """`shell` each command in order, but plain calls of our console scripts
+        (`PLAIN_SCRIPT_CALL`, not long-running) run in the page's one Python process
+        (`one_process.py`: the imports the page's commands share, once); each command's output."""
         outputs: list[str] = []
         group: list[str] = []  # plain calls, as written
         for command in [*commands, ""]:
@@ -221,30 +223,38 @@ class Sandbox:
             if command and plain:
                 group.append(command)
                 continue
-            if len(group) > 1:
+            if group:
                 outputs += self._in_one_process([self.adapt(call) for call in group])
-            elif group:
-                outputs.append(self.shell(group[0]))
             group = []
             if command:
                 outputs.append(self.shell(command))
         return outputs
 
     def _in_one_process(self, adapted: list[str]) -> list[str]:
-        argv = [shlex.split(command) for command in adapted]
-        result = subprocess.run(
-            [sys.executable, str(ONE_PROCESS)],
-            input=json.dumps(argv),
-            cwd=self.root,
-            env=self.env,
-            capture_output=True,
-            text=True,
-            timeout=COMMAND_TIMEOUT_S * len(argv),
-        )
-        assert result.returncode == 0, (
-            f"{ONE_PROCESS.name} exited {result.returncode}:\n{result.stderr[-4000:]}"
-        )
-        report = json.loads(result.stdout.strip().splitlines()[-1])
+        """Run plain calls in the page's `one_process.py` (started by the first): the
+        interpreter and the imports the page's commands share, once a page."""
+        if self.worker is None:
+            self.worker = subprocess.Popen(
+                [sys.executable, str(ONE_PROCESS)],
+                cwd=self.root,
+                env=self.env,
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=(self.root / ".log-one-process").open("wb"),
+                text=True,
+            )
+        assert self.worker.stdin is not None and self.worker.stdout is not None
+        self.worker.stdin.write(json.dumps([shlex.split(command) for command in adapted]) + "\n")
+        self.worker.stdin.flush()
+        ready, _, _ = select.select([self.worker.stdout], [], [], COMMAND_TIMEOUT_S * len(adapted))
+        answer = self.worker.stdout.readline() if ready else ""
+        if not answer:
+            self.worker.kill()
+            self.worker.wait()
+            log = (self.root / ".log-one-process").read_text(encoding="utf-8", errors="replace")
+            self.worker = None
+            raise AssertionError(f"{ONE_PROCESS.name} gave no answer to {adapted}:\n{log[-4000:]}")
+        report = json.loads(answer)
         for command, code, output in zip(adapted, report["codes"], report["outputs"], strict=False):
             self._ran(command, code, output)
         assert len(report["codes"]) == len(adapted), report
@@ -315,8 +325,19 @@ class Sandbox:
         )
 
     def close(self) -> None:
-        """Stop the page's servers (newest first); each must exit cleanly."""
+        """Stop the page's plain-call process, then its servers (newest first); each must exit cleanly."""
         errors = []
+        if self.worker is not None:
+            assert self.worker.stdin is not None
+            self.worker.stdin.close()
+            try:
+                code = self.worker.wait(timeout=STOP_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                self.worker.kill()
+                code = self.worker.wait()
+            self.worker = None
+            if code != 0:
+                errors.append(f"{ONE_PROCESS.name} exited {code} at the page's end")
         while self.services:
             started = self.services.pop()
             try:

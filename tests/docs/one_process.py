@@ -1,6 +1,8 @@
-"""Run several console-script commands of this checkout one after another in one Python
-process: ``python one_process.py < commands.json`` (a list of argv lists, each starting with
-the script's name), printing one JSON object ``{"codes": [...], "outputs": [...]}``.
+"""Run console-script commands of this checkout one after another in one Python process:
+``python one_process.py`` reads lines from stdin, each a JSON list of argv lists (each
+starting with the script's name), and answers each with one line, the JSON object
+``{"codes": [...], "outputs": [...]}``, until stdin ends (a page's commands, block after
+block, in one process: `doc_sandbox.Sandbox`).
 
 Each command runs the function its console script runs (``project.scripts``), with that
 argv, as the script would: its exit code is what it returns or raises as `SystemExit` (an
@@ -61,8 +63,8 @@ def captured(argv: list[str]) -> tuple[int, str]:
     return code, output
 
 
-def main() -> None:
-    commands = json.load(sys.stdin)
+def run_all(commands: list[list[str]]) -> dict[str, list]:
+    """Each command's code and output, up to the first that fails."""
     codes, outputs = [], []
     for argv in commands:
         code, output = captured(argv)
@@ -70,7 +72,13 @@ def main() -> None:
         outputs.append(output)
         if code != 0:
             break  # as `bash -e` stops at a failed command
-    print(json.dumps({"codes": codes, "outputs": outputs}))
+    return {"codes": codes, "outputs": outputs}
+
+
+def main() -> None:
+    for line in iter(sys.stdin.readline, ""):
+        if line.strip():
+            print(json.dumps(run_all(json.loads(line))), flush=True)
 
 
 if __name__ == "__main__":

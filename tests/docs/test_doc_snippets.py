@@ -279,7 +279,7 @@ def test_a_transcript_compares_layouts_not_figures() -> None:
     assert _shape("  errors    0") != _shape("  failures  0")
 
 
-def test_consecutive_plain_script_calls_share_a_process_and_keep_their_exit_codes(tmp_path: Path) -> None:
+def test_a_pages_plain_script_calls_share_a_process_and_keep_their_exit_codes(tmp_path: Path) -> None:
     assert PLAIN_SCRIPT_CALL.fullmatch(".venv/bin/swarmnav-eval --checkpoint a=b.pt --trials 1")
     for shell_syntax in (
         "cd x && swarmnav-eval",
@@ -290,6 +290,10 @@ def test_consecutive_plain_script_calls_share_a_process_and_keep_their_exit_code
         assert not PLAIN_SCRIPT_CALL.fullmatch(shell_syntax), shell_syntax
     sandbox = Sandbox(tmp_path, default_port=1)
     outputs = sandbox.shell_all(["swarmnav-health --help", "swarmnav-bench --help"])
+    worker = sandbox.worker
+    assert worker is not None
+    assert sandbox.shell_all(["swarmnav-eval --help"])[0].startswith("usage: swarmnav-eval")
+    assert sandbox.worker is worker  # a later block's calls: the same process
     assert [output.split(" ", 2)[1] for output in outputs] == ["swarmnav-health", "swarmnav-bench"], outputs
     with pytest.raises(
         AssertionError,
@@ -298,4 +302,6 @@ def test_consecutive_plain_script_calls_share_a_process_and_keep_their_exit_code
         sandbox.shell_all(
             ["swarmnav-health --help", "swarmnav-health --no-such-flag", "swarmnav-health --help"]
         )
-    assert len(sandbox.outputs) == 3  # the failed call's output is not kept, and none after it ran
+    assert len(sandbox.outputs) == 4  # the failed call's output is not kept, and none after it ran
+    sandbox.close()
+    assert worker.returncode == 0
