@@ -11,7 +11,8 @@ first on PATH, one thread per torch process (the test machine is small and share
 unbuffered Python output (the test reads the commands' progress as it comes).
 
 `adapt` is the only change to a command's text (`SET_OPTIONS`, `SHRINK_OPTIONS`, and the
-documented fixed port 50051 pointed at the server the test runs).
+documented fixed port 50051 pointed at the server the test runs), `adapt_snippet` to a
+snippet's (that port, and `STEP_LOOP`).
 """
 
 from __future__ import annotations
@@ -70,6 +71,18 @@ SHRINK_OPTIONS: dict[str, dict[str, str]] = {
     "swarmnav-server": {"--viewer-port": "0"},
     "swarmnav-eval": {"--render-steps": "8"},
 }
+
+
+# A snippet's step loop (`range(1000)`, `i < 1000`): a few steps show it works, as many as
+# the documented count show nothing more.
+STEP_LOOP = re.compile(r"\b(range\(|i < )1000\b")
+SNIPPET_STEPS = "20"
+
+
+def adapt_snippet(text: str, port: int) -> str:
+    """A Python or Node snippet as the test runs it: the documented address pointed at
+    ``port``, its step loops `SNIPPET_STEPS` long."""
+    return STEP_LOOP.sub(rf"\g<1>{SNIPPET_STEPS}", DOCUMENTED_ADDRESS.sub(f"127.0.0.1:{port}", text))
 
 
 def program(command: str) -> str:
@@ -188,6 +201,9 @@ class Sandbox:
 
     def adapt(self, command: str) -> str:
         return adapt(command, self.port)
+
+    def adapt_snippet(self, text: str) -> str:
+        return adapt_snippet(text, self.port)
 
     def shell(self, command: str) -> str:
         """Run one documented command to its end; its output. Long-running ones: `start`."""

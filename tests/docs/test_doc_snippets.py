@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 import yaml
 from doc_blocks import PAGES, REPO, Block, all_blocks, commands, page_blocks, strip_comment, transcript
-from doc_sandbox import PLAIN_SCRIPT_CALL, Sandbox, adapt, program
+from doc_sandbox import PLAIN_SCRIPT_CALL, Sandbox, adapt, adapt_snippet, program
 
 
 @dataclass(frozen=True)
@@ -46,7 +46,7 @@ class Python:
     """A Python snippet, saved in the sandbox and run there (the address: the page's server)."""
 
     def check(self, block: Block, sandbox: Sandbox) -> None:
-        (sandbox.root / "snippet.py").write_text(sandbox.adapt(block.text), encoding="utf-8")
+        (sandbox.root / "snippet.py").write_text(sandbox.adapt_snippet(block.text), encoding="utf-8")
         sandbox.run([sys.executable, "snippet.py"])
 
 
@@ -59,7 +59,7 @@ class Node:
     stdout: str
 
     def check(self, block: Block, sandbox: Sandbox) -> None:
-        (sandbox.root / self.file).write_text(sandbox.adapt(block.text), encoding="utf-8")
+        (sandbox.root / self.file).write_text(sandbox.adapt_snippet(block.text), encoding="utf-8")
         output = sandbox.run(["node", self.file])
         assert re.fullmatch(self.stdout, output), output
 
@@ -246,6 +246,14 @@ def test_adapt_changes_only_ports_and_sizes() -> None:
         "swarmnav-bench load --clients 2 --seconds 0.5 --baseline-seconds 0.5"
     )
     assert adapt("cd clients/node && npm ci", 1) == "cd clients/node && npm ci"
+    assert adapt("swarmnav-train --run-dir r --resume", 1) == (
+        "swarmnav-train --run-dir r --resume --ppo.buffer_size 256 --ppo.batch_size 128 --ppo.epochs 1 "
+        "--model.hidden_units 16 --model.layers 1 --run.total_steps 512 --validation.trials 1 "
+        "--validation.max_steps 20"
+    )
+    assert adapt_snippet('Client("SIM:50051")\nfor _ in range(1000):\nfor (i = 0; i < 1000; i++)', 7) == (
+        'Client("127.0.0.1:7")\nfor _ in range(20):\nfor (i = 0; i < 20; i++)'
+    )
 
 
 def _runnable_pages() -> list[str]:
