@@ -250,15 +250,16 @@ class Sandbox:
         """Run plain calls in the page's `one_process.py` (started by the first): the
         interpreter and the imports the page's commands share, once a page."""
         if self.worker is None:
-            self.worker = subprocess.Popen(
-                [sys.executable, str(ONE_PROCESS)],
-                cwd=self.root,
-                env=self.env,
-                stdin=subprocess.PIPE,
-                stdout=subprocess.PIPE,
-                stderr=(self.root / ".log-one-process").open("wb"),
-                text=True,
-            )
+            with (self.root / ".log-one-process").open("wb") as log:
+                self.worker = subprocess.Popen(
+                    [sys.executable, str(ONE_PROCESS)],
+                    cwd=self.root,
+                    env=self.env,
+                    stdin=subprocess.PIPE,
+                    stdout=subprocess.PIPE,
+                    stderr=log,
+                    text=True,
+                )
         assert self.worker.stdin is not None and self.worker.stdout is not None
         self.worker.stdin.write(json.dumps([shlex.split(command) for command in adapted]) + "\n")
         self.worker.stdin.flush()
