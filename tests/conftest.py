@@ -81,18 +81,53 @@ LONG_TESTS_FIRST = (
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Under xdist, move `LONG_TESTS_FIRST` to the front (a stable sort: the rest keep their order)."""
+    """Under xdist, the tests of `NO_KERNEL_WAIT` first (they run while the kernels compile),
+    then `LONG_TESTS_FIRST`, then the rest (a stable sort: each part keeps its order)."""
     if not hasattr(config, "workerinput"):
         return  # no workers: the order changes nothing
     rank = {name: place for place, name in enumerate(LONG_TESTS_FIRST)}
-    items.sort(key=lambda item: rank.get(item.nodeid.split("[", 1)[0], len(rank)))
+    items.sort(
+        key=lambda item: (
+            not item.nodeid.startswith(NO_KERNEL_WAIT),
+            rank.get(item.nodeid.split("[", 1)[0], len(rank)),
+        )
+    )
 
 
 #: Where the controller's warm-up writes its compile time once the kernels are in numba's cache.
 KERNELS_READY = "SWARMNAV_TEST_KERNELS_READY"
-#: Tests that use no compiled kernel of this checkout (they install their own copy): they
-#: start at once, beside the warm-up.
-NO_KERNEL_WAIT = ("tests/deploy/test_images.py",)
+#: Test files that call no compiled kernel of this checkout, neither in the test process nor in
+#: a process they start: they run first and at once, on every worker, while the warm-up compiles
+#: (else one of the two cores idles through the compile). Checked by running them with every
+#: kernel's compiled code dropped before each test: none compiled or loaded one. A test that
+#: calls a kernel anyway still passes, only compiling it beside the warm-up.
+NO_KERNEL_WAIT = tuple(
+    f"tests/{name}.py"
+    for name in (
+        "deploy/test_images",
+        "deploy/test_k8s",
+        "test_contract",
+        "docs/test_links",
+        "client/test_strict_json",
+        "client/test_validation",
+        "service/test_service_encoding",
+        "service/test_service_spec",
+        "viewer/test_protocol",
+        "sim/test_scenario",
+        "sim/test_resolve_scenario",
+        "sim/test_metrics",
+        "trainer/test_config_fuzz",
+        "trainer/test_resolved_configs",
+        "trainer/test_results_doc",
+        "trainer/test_advantages",
+        "trainer/test_bench_model",
+        "trainer/test_model",
+        "trainer/test_ppo",
+        "trainer/test_reporting",
+        "trainer/test_stacking",
+        "trainer/test_threads",
+    )
+)
 _WARM_UP = pytest.StashKey[subprocess.Popen]()
 _WARM_UP_CODE = """import sys
 from pathlib import Path
@@ -147,20 +182,21 @@ def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter, config: p
         terminalreporter.write_line(line, yellow=True, bold=True)
 
 
-@pytest.hookimpl(tryfirst=True)
-def pytest_runtest_setup(item: pytest.Item) -> None:
+@pytest.hookimpl(wrapper=True, tryfirst=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None) -> Iterator[object]:
     """In an xdist worker, wait once for the controller's warm-up (`pytest_sessionstart`),
     before the test's first fixture: a session or module fixture that starts a server
     warms the kernels up itself, and would otherwise compile them a second time beside
-    the warm-up."""
+    the warm-up. Outside the test's own protocol, so outside its pytest-timeout (on a
+    busy machine the compile beside the first tests can take longer than a test may)."""
     global _kernels_waited
     done = os.environ.get(KERNELS_READY)
-    if _kernels_waited or done is None or item.nodeid.startswith(NO_KERNEL_WAIT):
-        return
-    deadline = time.monotonic() + STARTUP_TIMEOUT_S * 2
-    while not Path(done).exists() and time.monotonic() < deadline:
-        time.sleep(0.2)
-    _kernels_waited = True
+    if not (_kernels_waited or done is None or item.nodeid.startswith(NO_KERNEL_WAIT)):
+        deadline = time.monotonic() + STARTUP_TIMEOUT_S * 2
+        while not Path(done).exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        _kernels_waited = True
+    return (yield)
 
 
 @pytest.fixture(scope="session")

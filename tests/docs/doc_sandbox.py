@@ -11,7 +11,8 @@ first on PATH, one thread per torch process (the test machine is small and share
 unbuffered Python output (the test reads the commands' progress as it comes).
 
 `adapt` is the only change to a command's text (`SET_OPTIONS`, `SHRINK_OPTIONS`, and the
-documented fixed port 50051 pointed at the server the test runs).
+documented fixed port 50051 pointed at the server the test runs), `adapt_snippet` to a
+snippet's (that port, and `STEP_LOOP`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import select
 import shlex
 import signal
 import subprocess
@@ -36,14 +38,22 @@ WRITTEN = {"runs", "docs", "certs", "token", ".git"}
 DOCUMENTED_ADDRESS = re.compile(r"\b(?:127\.0\.0\.1|SIM|host-[ab]):50051\b")
 
 # Training: the documented config and flags, with rollouts and a network small enough that
-# the first update comes within seconds (the check: the run reaches its first update line).
+# the first update comes within seconds, and a run of one update (its validation a few steps
+# of one trial a map): the run ends by itself, after its update line (`MUST_PRINT`), so
+# consecutive runs can share one process (`Sandbox.shell_all`).
+TINY_STEPS = 256
 TINY_TRAINING = {
-    "--ppo.buffer_size": "256",
+    "--ppo.buffer_size": str(TINY_STEPS),
     "--ppo.batch_size": "128",
     "--ppo.epochs": "1",
     "--model.hidden_units": "16",
     "--model.layers": "1",
+    "--run.total_steps": str(TINY_STEPS),
+    "--validation.trials": "1",
+    "--validation.max_steps": "20",
 }
+# A resumed run goes on for one update more than the run it continues.
+RESUMED_TRAINING = {**TINY_TRAINING, "--run.total_steps": str(2 * TINY_STEPS)}
 
 # Options set on every documented command of a program (replaced, or added when missing).
 SET_OPTIONS: dict[str, dict[str, str]] = {
@@ -61,6 +71,18 @@ SHRINK_OPTIONS: dict[str, dict[str, str]] = {
     "swarmnav-server": {"--viewer-port": "0"},
     "swarmnav-eval": {"--render-steps": "8"},
 }
+
+
+# A snippet's step loop (`range(1000)`, `i < 1000`): a few steps show it works, as many as
+# the documented count show nothing more.
+STEP_LOOP = re.compile(r"\b(range\(|i < )1000\b")
+SNIPPET_STEPS = "20"
+
+
+def adapt_snippet(text: str, port: int) -> str:
+    """A Python or Node snippet as the test runs it: the documented address pointed at
+    ``port``, its step loops `SNIPPET_STEPS` long."""
+    return STEP_LOOP.sub(rf"\g<1>{SNIPPET_STEPS}", DOCUMENTED_ADDRESS.sub(f"127.0.0.1:{port}", text))
 
 
 def program(command: str) -> str:
@@ -87,6 +109,8 @@ def adapt(command: str, port: int) -> str:
     the documented address 50051 (also as `SIM:` or `host-a:`) pointed at ``port``."""
     command = DOCUMENTED_ADDRESS.sub(f"127.0.0.1:{port}", command)
     set_options, shrink_options = _options(command)
+    if program(command) == "swarmnav-train" and re.search(r"\s--resume\b", command):
+        set_options = {**set_options, **RESUMED_TRAINING}
     if program(command) == "swarmnav-eval" and re.search(r"\s--render\b", command):
         # a rendered episode takes none of the test protocol's flags (the command refuses them)
         set_options = {k: v for k, v in set_options.items() if k not in ("--trials", "--max-steps")}
@@ -110,17 +134,15 @@ class LongRunning:
 
     ready: str
     exit_codes: tuple[int, ...] = (0,)
-    service: bool = True  # stays up for the page's next blocks (else stopped when ready)
 
 
 LONG_RUNNING = {
     "swarmnav-server": LongRunning(r"swarmnav-server listening on (\S+)"),
     "tensorboard": LongRunning(r"TensorBoard \S+ at (http://\S+)"),
-    # Its first update line (the progress bar's statistics). A SIGINT'd run ends cleanly
-    # after the update in progress; it exits 130 today, 0 once the trainer change to a
-    # clean exit lands: accept either until then.
-    "swarmnav-train": LongRunning(r"succ=", exit_codes=(0, 130), service=False),
 }
+#: What a documented command that runs to its end must print, by program: a training run,
+#: its update line (the progress bar's statistics).
+MUST_PRINT = {"swarmnav-train": r"succ="}
 #: A plain call of one of this checkout's console scripts: no shell syntax but quoting, so
 #: `one_process.py` can run it as bash would (`Sandbox.shell_all`).
 PLAIN_SCRIPT_CALL = re.compile(r"(?:\.venv/bin/)?swarmnav-[a-z-]+(?:\s[^|&;<>()$`\\*?#{}~!]*)?")
@@ -151,6 +173,7 @@ class Sandbox:
     port: int = 0
     services: list[Started] = field(default_factory=list)
     outputs: list[str] = field(default_factory=list)
+    worker: subprocess.Popen[str] | None = None  # the page's one_process.py, once a plain call ran
 
     def __post_init__(self) -> None:
         self.port = self.default_port
@@ -179,6 +202,9 @@ class Sandbox:
     def adapt(self, command: str) -> str:
         return adapt(command, self.port)
 
+    def adapt_snippet(self, text: str) -> str:
+        return adapt_snippet(text, self.port)
+
     def shell(self, command: str) -> str:
         """Run one documented command to its end; its output. Long-running ones: `start`."""
         if program(command) in LONG_RUNNING:
@@ -192,15 +218,20 @@ class Sandbox:
             text=True,
             timeout=COMMAND_TIMEOUT_S,
         )
-        output = result.stdout + result.stderr
-        assert result.returncode == 0, f"{adapted!r} exited {result.returncode}:\n{output[-4000:]}"
+        return self._ran(adapted, result.returncode, result.stdout + result.stderr)
+
+    def _ran(self, adapted: str, code: int, output: str) -> str:
+        """Check a finished command (exit 0, what `MUST_PRINT` asks); keep its output."""
+        assert code == 0, f"{adapted!r} exited {code}:\n{output[-4000:]}"
+        must = MUST_PRINT.get(program(adapted))
+        assert must is None or re.search(must, output), f"{adapted!r}: no {must!r} in\n{output[-4000:]}"
         self.outputs.append(output)
         return output
 
     def shell_all(self, commands: list[str]) -> list[str]:
-        """`shell` each command in order, but two or more consecutive plain calls of our
-        console scripts (`PLAIN_SCRIPT_CALL`, not long-running) run in one Python process
-        (`one_process.py`: the imports they share, once); each command's output."""
+        """`shell` each command in order, but plain calls of our console scripts
+        (`PLAIN_SCRIPT_CALL`, not long-running) run in the page's one Python process
+        (`one_process.py`: the imports the page's commands share, once); each command's output."""
         outputs: list[str] = []
         group: list[str] = []  # plain calls, as written
         for command in [*commands, ""]:
@@ -208,33 +239,41 @@ class Sandbox:
             if command and plain:
                 group.append(command)
                 continue
-            if len(group) > 1:
+            if group:
                 outputs += self._in_one_process([self.adapt(call) for call in group])
-            elif group:
-                outputs.append(self.shell(group[0]))
             group = []
             if command:
                 outputs.append(self.shell(command))
         return outputs
 
     def _in_one_process(self, adapted: list[str]) -> list[str]:
-        argv = [shlex.split(command) for command in adapted]
-        result = subprocess.run(
-            [sys.executable, str(ONE_PROCESS)],
-            input=json.dumps(argv),
-            cwd=self.root,
-            env=self.env,
-            capture_output=True,
-            text=True,
-            timeout=COMMAND_TIMEOUT_S * len(argv),
-        )
-        assert result.returncode == 0, (
-            f"{ONE_PROCESS.name} exited {result.returncode}:\n{result.stderr[-4000:]}"
-        )
-        report = json.loads(result.stdout.strip().splitlines()[-1])
+        """Run plain calls in the page's `one_process.py` (started by the first): the
+        interpreter and the imports the page's commands share, once a page."""
+        if self.worker is None:
+            with (self.root / ".log-one-process").open("wb") as log:
+                self.worker = subprocess.Popen(
+                    [sys.executable, str(ONE_PROCESS)],
+                    cwd=self.root,
+                    env=self.env,
+                    stdin=subprocess.PIPE,
+                    stdout=subprocess.PIPE,
+                    stderr=log,
+                    text=True,
+                )
+        assert self.worker.stdin is not None and self.worker.stdout is not None
+        self.worker.stdin.write(json.dumps([shlex.split(command) for command in adapted]) + "\n")
+        self.worker.stdin.flush()
+        ready, _, _ = select.select([self.worker.stdout], [], [], COMMAND_TIMEOUT_S * len(adapted))
+        answer = self.worker.stdout.readline() if ready else ""
+        if not answer:
+            self.worker.kill()
+            self.worker.wait()
+            log = (self.root / ".log-one-process").read_text(encoding="utf-8", errors="replace")
+            self.worker = None
+            raise AssertionError(f"{ONE_PROCESS.name} gave no answer to {adapted}:\n{log[-4000:]}")
+        report = json.loads(answer)
         for command, code, output in zip(adapted, report["codes"], report["outputs"], strict=False):
-            assert code == 0, f"{command!r} exited {code}:\n{output[-4000:]}"
-            self.outputs.append(output)
+            self._ran(command, code, output)
         assert len(report["codes"]) == len(adapted), report
         return report["outputs"]
 
@@ -268,9 +307,6 @@ class Sandbox:
         for url in URL.findall(started.output()):
             with urllib.request.urlopen(url, timeout=30) as response:
                 assert response.status == 200, f"{adapted!r}: {url} answered {response.status}"
-        if not kind.service:
-            self.services.remove(started)
-            self._stop(started)
         self.outputs.append(started.output())
         return started.output()
 
@@ -306,8 +342,19 @@ class Sandbox:
         )
 
     def close(self) -> None:
-        """Stop the page's servers (newest first); each must exit cleanly."""
+        """Stop the page's plain-call process, then its servers (newest first); each must exit cleanly."""
         errors = []
+        if self.worker is not None:
+            assert self.worker.stdin is not None
+            self.worker.stdin.close()
+            try:
+                code = self.worker.wait(timeout=STOP_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                self.worker.kill()
+                code = self.worker.wait()
+            self.worker = None
+            if code != 0:
+                errors.append(f"{ONE_PROCESS.name} exited {code} at the page's end")
         while self.services:
             started = self.services.pop()
             try:

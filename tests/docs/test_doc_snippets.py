@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 import yaml
 from doc_blocks import PAGES, REPO, Block, all_blocks, commands, page_blocks, strip_comment, transcript
-from doc_sandbox import PLAIN_SCRIPT_CALL, Sandbox, adapt, program
+from doc_sandbox import PLAIN_SCRIPT_CALL, Sandbox, adapt, adapt_snippet, program
 
 
 @dataclass(frozen=True)
@@ -46,7 +46,7 @@ class Python:
     """A Python snippet, saved in the sandbox and run there (the address: the page's server)."""
 
     def check(self, block: Block, sandbox: Sandbox) -> None:
-        (sandbox.root / "snippet.py").write_text(sandbox.adapt(block.text), encoding="utf-8")
+        (sandbox.root / "snippet.py").write_text(sandbox.adapt_snippet(block.text), encoding="utf-8")
         sandbox.run([sys.executable, "snippet.py"])
 
 
@@ -59,7 +59,7 @@ class Node:
     stdout: str
 
     def check(self, block: Block, sandbox: Sandbox) -> None:
-        (sandbox.root / self.file).write_text(sandbox.adapt(block.text), encoding="utf-8")
+        (sandbox.root / self.file).write_text(sandbox.adapt_snippet(block.text), encoding="utf-8")
         output = sandbox.run(["node", self.file])
         assert re.fullmatch(self.stdout, output), output
 
@@ -246,6 +246,14 @@ def test_adapt_changes_only_ports_and_sizes() -> None:
         "swarmnav-bench load --clients 2 --seconds 0.5 --baseline-seconds 0.5"
     )
     assert adapt("cd clients/node && npm ci", 1) == "cd clients/node && npm ci"
+    assert adapt("swarmnav-train --run-dir r --resume", 1) == (
+        "swarmnav-train --run-dir r --resume --ppo.buffer_size 256 --ppo.batch_size 128 --ppo.epochs 1 "
+        "--model.hidden_units 16 --model.layers 1 --run.total_steps 512 --validation.trials 1 "
+        "--validation.max_steps 20"
+    )
+    assert adapt_snippet('Client("SIM:50051")\nfor _ in range(1000):\nfor (i = 0; i < 1000; i++)', 7) == (
+        'Client("127.0.0.1:7")\nfor _ in range(20):\nfor (i = 0; i < 20; i++)'
+    )
 
 
 def _runnable_pages() -> list[str]:
@@ -279,7 +287,7 @@ def test_a_transcript_compares_layouts_not_figures() -> None:
     assert _shape("  errors    0") != _shape("  failures  0")
 
 
-def test_consecutive_plain_script_calls_share_a_process_and_keep_their_exit_codes(tmp_path: Path) -> None:
+def test_a_pages_plain_script_calls_share_a_process_and_keep_their_exit_codes(tmp_path: Path) -> None:
     assert PLAIN_SCRIPT_CALL.fullmatch(".venv/bin/swarmnav-eval --checkpoint a=b.pt --trials 1")
     for shell_syntax in (
         "cd x && swarmnav-eval",
@@ -290,6 +298,10 @@ def test_consecutive_plain_script_calls_share_a_process_and_keep_their_exit_code
         assert not PLAIN_SCRIPT_CALL.fullmatch(shell_syntax), shell_syntax
     sandbox = Sandbox(tmp_path, default_port=1)
     outputs = sandbox.shell_all(["swarmnav-health --help", "swarmnav-bench --help"])
+    worker = sandbox.worker
+    assert worker is not None
+    assert sandbox.shell_all(["swarmnav-eval --help"])[0].startswith("usage: swarmnav-eval")
+    assert sandbox.worker is worker  # a later block's calls: the same process
     assert [output.split(" ", 2)[1] for output in outputs] == ["swarmnav-health", "swarmnav-bench"], outputs
     with pytest.raises(
         AssertionError,
@@ -298,4 +310,6 @@ def test_consecutive_plain_script_calls_share_a_process_and_keep_their_exit_code
         sandbox.shell_all(
             ["swarmnav-health --help", "swarmnav-health --no-such-flag", "swarmnav-health --help"]
         )
-    assert len(sandbox.outputs) == 3  # the failed call's output is not kept, and none after it ran
+    assert len(sandbox.outputs) == 4  # the failed call's output is not kept, and none after it ran
+    sandbox.close()
+    assert worker.returncode == 0
