@@ -42,6 +42,7 @@ TABLE_FILES = (
     "tables-pure-rl-circle-temperature-0.1.json",
     "tables-velocity.json",
     "tables-orca.json",
+    "tables-orca-pinned-off.json",
     "tables-orca-no-margin.json",
 )
 LAST_ROWS = ("navigate",)
