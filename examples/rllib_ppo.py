@@ -1,5 +1,5 @@
 """RLlib's PPO (new API stack) on swarmnav with the paper's method: ``python examples/rllib_ppo.py
-[--config configs/rllib_basic.yaml] [--iterations N] [--address RAY_ADDRESS] [--servers A,B]``.
+[--config examples/rllib_basic.yaml] [--iterations N] [--address RAY_ADDRESS] [--servers A,B]``.
 
 Needs ``ray[rllib]`` and torch (docs/rllib.md). Prints one line per iteration: agent-steps
 sampled, trials ended by outcome, mean reward of the ended episodes and PPO's losses; saves a
@@ -17,7 +17,7 @@ import yaml
 from swarmnav.rllib import POLICY_ID, TRIALS_KEY, ppo_config
 
 SECTIONS = ("env", "model", "ppo", "runners", "fault_tolerance", "run")
-DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "rllib_basic.yaml"
+DEFAULT_CONFIG = Path(__file__).resolve().parent / "rllib_basic.yaml"
 
 
 def load(path: Path) -> dict[str, dict[str, Any]]:
