@@ -11,9 +11,10 @@ EXTRAS := server,gymnasium,pettingzoo,trainer,dev
 CHROMIUM := /usr/bin/chromium
 APT_INSTALL := apt-get update && apt-get install -y --no-install-recommends chromium
 SUDO_APT_INSTALL := sudo apt-get update && sudo apt-get install -y --no-install-recommends chromium
-# pytest's workers (pytest-xdist): one per core; `make test PYTEST_WORKERS=0` runs in one process.
+# pytest's workers (pytest-xdist): one per core and one more, since many tests wait on servers and
+# trainers they start; `make test PYTEST_WORKERS=0` runs in one process.
 # loadgroup: tests marked xdist_group share a worker (a costly fixture built once).
-PYTEST_WORKERS ?= auto
+PYTEST_WORKERS ?= $(shell echo $$(( $$(nproc) + 1 )))
 # `make train`'s run; e.g. `make train CONFIG=configs/basic_masked.yaml RUN=runs/basic_masked`.
 CONFIG ?= configs/basic.yaml
 RUN    ?= runs/basic

@@ -8,7 +8,8 @@
 - ``start_server_process(*args)``: the ``swarmnav-server`` command in a subprocess on
   port 0; returns a `ServerProcess` once it has printed its ``listening on`` line.
 
-Under pytest-xdist (``make test``: ``-n auto``) every session fixture runs once per worker,
+Under pytest-xdist (``make test``: a worker per core and one more) every session fixture runs once
+per worker,
 and the simulator's kernels are compiled (or loaded from numba's cache) once, before the
 workers start. Something costly to build once per run, whichever worker asks first:
 ``run_shared.built_once``.

@@ -79,7 +79,10 @@ def read_pty(fd: int, until, timeout_s: float) -> bytes:
 
 @pytest.mark.skipif(shutil.which("make") is None, reason="needs GNU make")
 def test_ctrl_c_of_make_train_exits_0_and_names_the_make_command(tmp_path):
-    if subprocess.run(["make", "-q", "install"], cwd=ROOT, capture_output=True).returncode != 0:
+    # the installs' stamps: `install` itself always runs (a sub-make that builds them at once)
+    stamps = [".venv/.installed-stamp", "node_modules/.installed-stamp"]
+    stamps.append("clients/node/node_modules/.installed-stamp")
+    if subprocess.run(["make", "-q", *stamps], cwd=ROOT, capture_output=True).returncode != 0:
         pytest.skip("make install is not up to date here")  # make train would install first
     run_dir, config = tmp_path / "run", write_config(tmp_path / "tiny.yaml")
     pid, fd = pty.fork()  # a terminal: Ctrl-C is its character, sent to the foreground job
