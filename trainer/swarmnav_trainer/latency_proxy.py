@@ -25,8 +25,7 @@ from collections.abc import Sequence
 from types import TracebackType
 
 from swarmnav.parent_death import die_with_parent
-
-from .local_server import stop_process
+from swarmnav.processes import stop_process
 
 CHUNK_BYTES = 64 * 1024
 MAX_QUEUED_CHUNKS = 256  # per direction: at most 16 MiB held

@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from types import TracebackType
 
 from swarmnav.parent_death import die_with_parent
+from swarmnav.processes import stop_process
 
 READY_PREFIX = "swarmnav-server listening on "
 
@@ -97,17 +98,3 @@ class LocalServer:
         self, kind: type[BaseException] | None, value: BaseException | None, traceback: TracebackType | None
     ) -> None:
         self.stop()
-
-
-def stop_process(process: subprocess.Popen, timeout_s: float = 10.0) -> None:
-    """SIGTERM ``process`` if it still runs, SIGKILL it after ``timeout_s``; close its pipes."""
-    if process.poll() is None:
-        process.terminate()
-        try:
-            process.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-    for stream in (process.stdout, process.stderr):
-        if stream is not None:
-            stream.close()

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from types import TracebackType
 
 from ..parent_death import die_with_parent
+from ..processes import stop_process
 
 READY_PREFIX = "swarmnav-server listening on "
 DNS_PREFIX = "dns:///"
@@ -116,16 +117,7 @@ class SpawnedServer:
 
     def stop(self, timeout_s: float = 10.0) -> None:
         """SIGTERM, then SIGKILL after ``timeout_s``; safe to call twice."""
-        if self.process.poll() is None:
-            self.process.terminate()
-            try:
-                self.process.wait(timeout=timeout_s)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait()
-        for stream in (self.process.stdout, self.process.stderr):
-            if stream is not None:
-                stream.close()
+        stop_process(self.process, timeout_s)
 
     def __enter__(self) -> SpawnedServer:
         return self
